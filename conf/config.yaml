@@ -1,0 +1,35 @@
+# QE-ES training run. Every key below reaches the code; `python train.py --help` lists the groups.
+defaults:
+  - objective: quality_evolvability   # es | evolvability | entropy_evolvability | quality_evolvability | quality_entropy_evolvability
+  - env: deceptive_point              # point | directional_point | deceptive_point | function
+  - optimizer: adam
+  - scale: laptop                     # laptop (minutes on 2 cores) | paper (SPEC §3: P = 10,000)
+  - _self_
+
+seed: 0
+mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their negatives
+center_episodes: 5        # noiseless episodes of μ per generation, for `center_fitness` (logging only)
+resume: false             # continue from checkpoint.pt in the run directory
+progress: true            # progress bar
+
+noise:
+  _target_: qe.noise.NoiseTable
+  size: 10000000          # float32 values (40 MB), rebuilt from `seed` by every process
+  seed: 42
+
+obs_norm:                 # running observation statistics (OpenAI ES / E-ES)
+  clip: 5.0
+  min_var: 0.01
+
+output:
+  population_every: 10    # offspring fitness/BC snapshots (population/*.npz); the last generation always
+  histogram: true         # final_positions.png: 2-D histogram of the last generation's final (x, y)
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${objective.name}_${env.name}_s${seed}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${objective.name}_${env.name}_s${seed}
+  job:
+    chdir: false

@@ -1,0 +1,11 @@
+# A function task: env.fn names a callable from (P, D) parameters to {"fitness": (P,), "bc": (P, d)}.
+name: function
+fn: envs.functions:sphere
+dim: 10
+init_std: 1.0
+paper_generations: 200
+task:
+  _target_: qe.tasks.FunctionTask
+  fn: ${..fn}
+  dim: ${..dim}
+  init_std: ${..init_std}

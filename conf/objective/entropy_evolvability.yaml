@@ -1,0 +1,10 @@
+# Evolvability ES, entropy ("MaxEnt"): the KDE-entropy ascent weights w, used directly as utilities as
+# in the E-ES code (objective.ranker.mode=centered_ranks ranks them instead).
+name: entropy_evolvability
+objectives:
+  entropy_evolvability:
+    _target_: objectives.EntropyEvolvability
+    bandwidth: 1.0
+ranker:
+  _target_: qe.rankers.ScalarRanker
+  mode: raw

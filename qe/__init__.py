@@ -1,0 +1,1 @@
+"""QE-ES: Evolution Strategies that select for evolvability (ES, E-ES, QE-ES)."""

@@ -1,0 +1,38 @@
+"""Reproducible Gaussian noise: a table every process rebuilds from one seed, sliced at offsets."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+
+class NoiseTable:
+    """A float32 table of N(0, 1) values built from ``seed``; ε_j = table[offset_j : offset_j + D].
+
+    As in the E-ES / OpenAI ES code, only the offsets (small integers) need to agree across
+    processes: each rebuilds the same table (``size`` × 4 bytes) from the seed.
+    """
+
+    def __init__(self, size: int = 10_000_000, seed: int = 42) -> None:
+        if size <= 0:
+            raise ValueError(f"noise table size must be > 0, got {size}")
+        self.size = int(size)
+        self.seed = int(seed)
+        gen = torch.Generator().manual_seed(self.seed)
+        self.table = torch.randn(self.size, generator=gen, dtype=torch.float32)
+
+    def check_dim(self, dim: int) -> None:
+        if dim > self.size:
+            raise ValueError(
+                f"noise table of size {self.size} is smaller than the {dim} parameters; raise noise.size"
+            )
+
+    def sample_offsets(self, count: int, dim: int, generator: torch.Generator) -> Tensor:
+        """``count`` random offsets at which a ``dim``-long slice fits in the table."""
+        self.check_dim(dim)
+        return torch.randint(0, self.size - dim + 1, (count,), generator=generator, dtype=torch.int64)
+
+    def get(self, offsets: Tensor, dim: int) -> Tensor:
+        """The noise vectors (len(offsets), dim) starting at ``offsets``."""
+        idx = offsets.reshape(-1, 1) + torch.arange(dim)
+        return self.table[idx]

@@ -1,0 +1,65 @@
+"""MLP policies held as flat parameter vectors, evaluated for many parameter vectors at once."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+
+ACTIVATIONS = {"tanh": torch.tanh, "relu": torch.relu}
+
+
+class MLPPolicy:
+    """obs → hidden → act → … → actions, linear output (the env clips), as in the paper.
+
+    Parameters are one flat vector per policy: for each layer W (out × in) then b (out). ``forward``
+    takes K parameter vectors and K observations and runs all K networks with batched matmuls.
+    """
+
+    def __init__(
+        self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256), activation: str = "tanh"
+    ):
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {activation!r}; choose one of {sorted(ACTIVATIONS)}")
+        self.sizes = [int(obs_dim), *[int(h) for h in hidden], int(act_dim)]
+        self.activation = activation
+        self._act = ACTIVATIONS[activation]
+        self.layers: list[tuple[int, int, int, int]] = []
+        off = 0
+        for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:], strict=True):
+            self.layers.append((off, n_in, n_out, off + n_in * n_out))
+            off += n_in * n_out + n_out
+        self.num_params = off
+
+    @property
+    def obs_dim(self) -> int:
+        return self.sizes[0]
+
+    @property
+    def act_dim(self) -> int:
+        return self.sizes[-1]
+
+    def init_params(self, generator: torch.Generator) -> Tensor:
+        """torch.nn.Linear's default initialisation: W, b ~ U(−1/√in, 1/√in)."""
+        theta = torch.empty(self.num_params)
+        for w_off, n_in, n_out, b_off in self.layers:
+            bound = 1.0 / math.sqrt(n_in)
+            theta[w_off:b_off] = torch.empty(n_in * n_out).uniform_(-bound, bound, generator=generator)
+            theta[b_off : b_off + n_out] = torch.empty(n_out).uniform_(-bound, bound, generator=generator)
+        return theta
+
+    def forward(self, params: Tensor, obs: Tensor) -> Tensor:
+        """Actions (K, act_dim) of K policies ``params`` (K, num_params) on observations (K, obs_dim)."""
+        h = obs.unsqueeze(-1).to(params.dtype)
+        last = len(self.layers) - 1
+        for i, (w_off, n_in, n_out, b_off) in enumerate(self.layers):
+            w = params[:, w_off:b_off].reshape(-1, n_out, n_in)
+            b = params[:, b_off : b_off + n_out].unsqueeze(-1)
+            h = torch.baddbmm(b, w, h)
+            if i < last:
+                h = self._act(h)
+        return h.squeeze(-1)
+
+    __call__ = forward

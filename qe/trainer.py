@@ -1,0 +1,167 @@
+"""The ES training loop, top to bottom.
+
+params → offspring → rollouts → (fitness, BC) → scores → utilities → gradient → optimizer, once per
+generation, then metrics, population snapshots and a checkpoint.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+
+import torch
+from torch import Tensor
+from tqdm import tqdm
+
+from objectives import Objective
+
+from .es import MirroredES
+from .obs_norm import ObsNormalizer
+from .outputs import RunOutputs
+from .rankers import Ranker
+from .seeding import INIT_STREAM, generator
+from .tasks import Evaluation, Task
+
+
+def score_matrix(objectives: Mapping[str, Objective], ev: Evaluation) -> Tensor:
+    """S (P × k): one column per objective, in the configured order."""
+    cols = [obj(fitness=ev.fitness, bc=ev.bc, **ev.extras) for obj in objectives.values()]
+    return torch.stack([c.double().reshape(-1) for c in cols], dim=1)
+
+
+def population_metrics(ev: Evaluation) -> dict:
+    """Summaries over the offspring: mean/max fitness, evolvability = trace of the BC covariance."""
+    bc = ev.bc.double()
+    row = {
+        "fitness_mean": float(ev.fitness.mean()),
+        "fitness_max": float(ev.fitness.max()),
+        "fitness_std": float(ev.fitness.std()),
+        "evolvability": float(bc.var(dim=0, unbiased=False).sum()),
+        "bc_mean": bc.mean(dim=0).tolist(),
+    }
+    if "escaped" in ev.extras:
+        row["escaped_frac"] = float(ev.extras["escaped"].float().mean())
+    return row
+
+
+class Trainer:
+    """Runs ``generations`` ES generations of ``task``, ranking offspring by ``objectives`` + ``ranker``."""
+
+    def __init__(
+        self,
+        task: Task,
+        objectives: Mapping[str, Objective],
+        ranker: Ranker,
+        es: MirroredES,
+        make_optimizer: Callable[[list[Tensor]], torch.optim.Optimizer],
+        outputs: RunOutputs,
+        seed: int = 0,
+        generations: int = 100,
+        center_episodes: int = 1,
+        population_every: int = 10,
+        obs_norm: dict | None = None,
+        progress: bool = True,
+        on_generation: Callable[[dict], None] | None = None,
+    ) -> None:
+        self.task, self.objectives, self.ranker, self.es = task, dict(objectives), ranker, es
+        self.outputs = outputs
+        self.seed, self.generations = int(seed), int(generations)
+        self.center_episodes, self.population_every = int(center_episodes), int(population_every)
+        self.progress, self.on_generation = progress, on_generation
+        self.es.noise.check_dim(task.num_params)
+        self.center = task.init_params(generator(self.seed, 0, INIT_STREAM)).clone().requires_grad_(False)
+        self.optimizer = make_optimizer([self.center])
+        self.obs_norm = ObsNormalizer(task.obs_dim, **(obs_norm or {})) if task.obs_dim else None
+        self.generation = 0
+        self.env_steps = 0
+        self.wall_s = 0.0
+        self.last: Evaluation | None = None
+
+    def state_dict(self) -> dict:
+        return {
+            "generation": self.generation,
+            "center": self.center.detach().clone(),
+            "optimizer": self.optimizer.state_dict(),
+            "obs_norm": self.obs_norm.state_dict() if self.obs_norm else None,
+            "env_steps": self.env_steps,
+            "wall_s": self.wall_s,
+            "torch_rng": torch.get_rng_state(),
+            "seed": self.seed,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.center.data.copy_(state["center"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        if self.obs_norm and state["obs_norm"] is not None:
+            self.obs_norm.load_state_dict(state["obs_norm"])
+        self.generation, self.env_steps, self.wall_s = (
+            state["generation"],
+            state["env_steps"],
+            state["wall_s"],
+        )
+        torch.set_rng_state(state["torch_rng"])
+
+    def step(self) -> dict:
+        """One generation; returns its metrics row."""
+        g, t0 = self.generation, time.perf_counter()
+        offspring = self.es.ask(self.center, self.seed, g)
+        ev = self.task.evaluate(offspring, self.es.noise, self.seed, g, self.obs_norm)
+        scores = score_matrix(self.objectives, ev)
+        utilities = self.ranker(scores)
+        grad = self.es.gradient(offspring, utilities)
+        center_ev = self.task.evaluate_center(
+            offspring.center, self.seed, g, self.center_episodes, self.obs_norm
+        )
+        self.es.step(self.optimizer, self.center, grad)
+        if self.obs_norm is not None and ev.obs_count:
+            self.obs_norm.increment(ev.obs_sum, ev.obs_sumsq, ev.obs_count)
+        dt = time.perf_counter() - t0
+        steps = ev.steps + center_ev.steps
+        self.env_steps += steps
+        self.wall_s += dt
+        self.generation = g + 1
+        self.last = ev
+        row = {"generation": g, **population_metrics(ev)}
+        row.update(
+            center_fitness=float(center_ev.fitness.mean()),
+            grad_norm=float(grad.norm()),
+            center_norm=float(self.center.norm()),
+            env_steps=self.env_steps,
+            wall_s=round(self.wall_s, 4),
+            steps_per_s=round(steps / dt, 1) if dt > 0 else 0.0,
+        )
+        return row
+
+    def save_population(self, generation: int, ev: Evaluation) -> None:
+        arrays = {"fitness": ev.fitness, "bc": ev.bc, **ev.extras}
+        self.outputs.save_population(generation, arrays)
+
+    def run(self) -> list[dict]:
+        """Train to ``generations`` from wherever the state is; returns the metrics rows of this call."""
+        rows = []
+        bar = tqdm(
+            total=self.generations,
+            initial=self.generation,
+            disable=not self.progress,
+            desc="generations",
+            dynamic_ncols=True,
+        )
+        while self.generation < self.generations:
+            row = self.step()
+            g = row["generation"]
+            self.outputs.append_metrics(row)
+            if g % self.population_every == 0 or self.generation == self.generations:
+                self.save_population(g, self.last)
+            self.outputs.save_checkpoint(self.state_dict())
+            if self.on_generation is not None:
+                self.on_generation(row)
+            rows.append(row)
+            bar.update(1)
+            bar.set_postfix(
+                fit=f"{row['fitness_mean']:.3g}",
+                evo=f"{row['evolvability']:.3g}",
+                sps=f"{row['steps_per_s']:.0f}",
+                refresh=False,
+            )
+        bar.close()
+        return rows

@@ -1,0 +1,50 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_module
+
+ROOT = Path(__file__).resolve().parents[1]
+os.environ.setdefault("WANDB_MODE", "offline")
+
+OBJECTIVES = [
+    "es",
+    "evolvability",
+    "entropy_evolvability",
+    "quality_evolvability",
+    "quality_entropy_evolvability",
+]
+POINT_ENVS = ["point", "directional_point", "deceptive_point"]
+ENVS = [*POINT_ENVS, "function", "gym"]
+
+# Small and fast: a run of these settings takes well under a second per generation.
+FAST = [
+    "population=64",
+    "generations=3",
+    "center_episodes=2",
+    "progress=false",
+    "noise.size=200000",
+    "output.population_every=2",
+]
+
+
+@pytest.fixture
+def compose_cfg():
+    def _compose(*overrides: str):
+        with initialize_config_module("conf", version_base="1.3"):
+            return compose("config", overrides=list(overrides))
+
+    return _compose
+
+
+def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300):
+    import subprocess
+
+    return subprocess.run(
+        [sys.executable, str(ROOT / "train.py"), *args],
+        cwd=cwd or ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )

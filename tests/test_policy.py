@@ -1,0 +1,34 @@
+import pytest
+import torch
+
+from qe.policy import MLPPolicy
+
+
+@pytest.mark.parametrize(
+    "obs, act, count", [(28, 8, 75_272), (44, 17, 81_681), (30, 8, 75_784), (46, 17, 82_193)]
+)
+def test_paper_parameter_counts(obs, act, count):
+    assert MLPPolicy(obs, act, hidden=(256, 256)).num_params == count
+
+
+def test_batched_forward_equals_torch_modules():
+    pol = MLPPolicy(5, 3, hidden=(16, 8))
+    gens = [torch.Generator().manual_seed(i) for i in range(4)]
+    params = torch.stack([pol.init_params(g) for g in gens])
+    obs = torch.randn(4, 5)
+    out = pol(params, obs)
+    for k in range(4):
+        net = torch.nn.Sequential(
+            torch.nn.Linear(5, 16),
+            torch.nn.Tanh(),
+            torch.nn.Linear(16, 8),
+            torch.nn.Tanh(),
+            torch.nn.Linear(8, 3),
+        )
+        torch.nn.utils.vector_to_parameters(params[k], net.parameters())
+        assert torch.allclose(out[k], net(obs[k]), atol=1e-6)
+
+
+def test_unknown_activation():
+    with pytest.raises(ValueError, match="'gelu'"):
+        MLPPolicy(3, 2, activation="gelu")
