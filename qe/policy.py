@@ -19,12 +19,18 @@ class MLPPolicy:
     """
 
     def __init__(
-        self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256), activation: str = "tanh"
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden: Sequence[int] = (256, 256),
+        activation: str = "tanh",
+        output_init_scale: float = 1.0,
     ):
         if activation not in ACTIVATIONS:
             raise ValueError(f"unknown activation {activation!r}; choose one of {sorted(ACTIVATIONS)}")
         self.sizes = [int(obs_dim), *[int(h) for h in hidden], int(act_dim)]
         self.activation = activation
+        self.output_init_scale = float(output_init_scale)
         self._act = ACTIVATIONS[activation]
         self.layers: list[tuple[int, int, int, int]] = []
         off = 0
@@ -42,10 +48,12 @@ class MLPPolicy:
         return self.sizes[-1]
 
     def init_params(self, generator: torch.Generator) -> Tensor:
-        """torch.nn.Linear's default initialisation: W, b ~ U(−1/√in, 1/√in)."""
+        """torch.nn.Linear's default initialisation, W, b ~ U(−1/√in, 1/√in) (as the QE-ES code), with the
+        output layer's bound times ``output_init_scale`` (< 1 starts the policies near zero actions)."""
         theta = torch.empty(self.num_params)
-        for w_off, n_in, n_out, b_off in self.layers:
-            bound = 1.0 / math.sqrt(n_in)
+        last = len(self.layers) - 1
+        for i, (w_off, n_in, n_out, b_off) in enumerate(self.layers):
+            bound = (self.output_init_scale if i == last else 1.0) / math.sqrt(n_in)
             theta[w_off:b_off] = torch.empty(n_in * n_out).uniform_(-bound, bound, generator=generator)
             theta[b_off : b_off + n_out] = torch.empty(n_out).uniform_(-bound, bound, generator=generator)
         return theta

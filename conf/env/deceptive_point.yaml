@@ -23,3 +23,4 @@ task:
   policy:
     hidden: [32, 32]
     activation: tanh
+    output_init_scale: 0.01   # start near zero actions: like the robots, the initial policies do not yet move
