@@ -3,8 +3,9 @@
 A point mass starts at the origin and moves by velocity actions a (projected onto the unit disc, so
 the top speed is ``speed`` per step in every direction) for ``max_steps`` steps, sliding along walls.
 Fitness is the final x (or, in the directional variant, the final position projected on the episode's
-direction); the behaviour characterization (BC) is the final (x, y). The deceptive variant puts a U-shaped trap, open towards the start, in the way of straight
-progress: going straight ends at the trap's front wall, and escaping needs a detour sideways first.
+direction); the behaviour characterization (BC) is the final (x, y). The deceptive variant puts a
+U-shaped trap, open towards the start, in the way of straight progress: going straight ends at the
+trap's front wall, and escaping needs a detour sideways first.
 
 Walls are slightly compliant: a robot pressing into a wall is reported ``compliance`` × (the part of its
 last move the wall stopped) inside it. Without this, every robot pinned at a wall reports exactly the
@@ -221,6 +222,11 @@ class PointGymEnv(gym.Env):
         self.world = PointWorld(**world_kwargs)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.world.obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.world.act_dim,), np.float32)
+
+    @property
+    def walls_xy(self) -> np.ndarray | None:
+        """The trap's walls as (n, 4) boxes [x_lo, x_hi, y_lo, y_hi] (None without a trap)."""
+        return self.world.walls.numpy() if self.world.trap is not None else None
 
     def _reported(self) -> Tensor:
         return self.world.reported(self._pos, self._blocked)

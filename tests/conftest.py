@@ -16,7 +16,15 @@ OBJECTIVES = [
     "quality_entropy_evolvability",
 ]
 POINT_ENVS = ["point", "directional_point", "deceptive_point"]
-ENVS = [*POINT_ENVS, "function", "gym"]
+ROBOT_ENVS = [
+    "ant",
+    "humanoid",
+    "directional_ant",
+    "directional_humanoid",
+    "deceptive_ant",
+    "deceptive_humanoid",
+]
+ENVS = [*POINT_ENVS, "function", "gym", *ROBOT_ENVS]
 
 # Small and fast: a run of these settings takes well under a second per generation.
 FAST = [

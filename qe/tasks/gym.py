@@ -28,6 +28,7 @@ def make_gym_env(
         )
     probe = gym.make(env_id, **kwargs)
     _, info = probe.reset(seed=0)
+    walls = getattr(probe.unwrapped, "walls_xy", None)
     probe.close()
     missing = [k for k in info_keys if k not in info]
     if missing:
@@ -41,4 +42,5 @@ def make_gym_env(
             spec[key] = Unbounded(shape=value.shape, dtype=torch.float32)
     env = GymEnv(env_id, **kwargs)
     env.set_info_dict_reader(default_info_dict_reader(list(info_keys), spec=spec))
+    env.walls = None if walls is None else torch.as_tensor(walls, dtype=torch.float32)
     return env

@@ -1,0 +1,10 @@
+# Deceptive Ant: a U-shaped trap of static boxes open towards the start (SPEC §2); reports `escaped`.
+defaults:
+  - /base/walker@_here_
+  - _self_
+name: deceptive_ant
+id: qe/DeceptiveAnt-v0
+paper_generations: 200
+info_keys: [fitness, bc, escaped]
+task:
+  extra_keys: [escaped]

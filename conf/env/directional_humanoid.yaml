@@ -1,0 +1,7 @@
+# Directional Humanoid: one of 8 directions per episode (+2 observations); fitness = final (x, y) · direction.
+defaults:
+  - /base/walker@_here_
+  - _self_
+name: directional_humanoid
+id: qe/DirectionalHumanoid-v0
+paper_generations: 800

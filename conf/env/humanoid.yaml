@@ -1,0 +1,7 @@
+# Humanoid (pybullet MJCF), SPEC §2: fitness = final torso x, BC = final torso (x, y).
+defaults:
+  - /base/walker@_here_
+  - _self_
+name: humanoid
+id: qe/Humanoid-v0
+paper_generations: 800

@@ -1,0 +1,217 @@
+"""Ant and Humanoid locomotion on pybullet, faithful to pybullet_envs' AntBulletEnv / HumanoidBulletEnv.
+
+One env step is one ``stepSimulation`` of 4 substeps (0.0165 s); a reset restores a state saved after the
+robot, the floor and any walls exist, then draws every joint from U(−0.1, 0.1) with the env's seeded RNG,
+so an episode is a pure function of its seed. Fitness is the torso's final x (or its final (x, y)
+projected on the episode's direction) and the BC its final (x, y); both are in every step's ``info``,
+so the last one of an episode, terminated or truncated, carries them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import gymnasium as gym
+import numpy as np
+import pybullet
+import pybullet_data
+from pybullet_utils.bullet_client import BulletClient
+
+from .robots import ROBOTS, RobotSpec
+
+TIMESTEP = 0.0165
+SUBSTEPS = 4
+SOLVER_ITERATIONS = 5
+TARGET = (1000.0, 0.0)
+DIRECTIONS = np.array([[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] for k in range(8)], np.float32)
+
+
+class WalkerEnv(gym.Env):
+    """A legged robot walking on a plane; ``directional`` and ``deceptive`` give the paper's variants."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        robot: str | RobotSpec = "ant",
+        directional: bool = False,
+        deceptive: bool = False,
+        max_steps: int = 1000,
+        terminate_on_fall: bool = True,
+        render_mode: str | None = None,
+    ) -> None:
+        self.spec_robot = ROBOTS[robot] if isinstance(robot, str) else robot
+        self.directional, self.deceptive = directional, deceptive
+        self.max_steps, self.terminate_on_fall = int(max_steps), terminate_on_fall
+        self.render_mode = render_mode
+        self._p = BulletClient(connection_mode=pybullet.DIRECT)
+        self._build()
+        n_j, n_f = len(self.joints), len(self.feet)
+        obs_dim = 8 + 2 * n_j + n_f + (2 if directional else 0)
+        self.observation_space = gym.spaces.Box(-5.0, 5.0, (obs_dim,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (len(self.motors),), np.float32)
+        self._direction = DIRECTIONS[0]
+        self._t = 0
+
+    # -- building the world, once ---------------------------------------------------------------
+    def _build(self) -> None:
+        p, spec = self._p, self.spec_robot
+        p.setAdditionalSearchPath(pybullet_data.getDataPath())
+        p.setGravity(0, 0, -9.8)
+        p.setDefaultContactERP(0.9)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=TIMESTEP, numSubSteps=SUBSTEPS, numSolverIterations=SOLVER_ITERATIONS
+        )
+        self.floor = p.loadURDF("plane.urdf")
+        p.changeDynamics(self.floor, -1, lateralFriction=0.8, restitution=0.5)
+        flags = pybullet.URDF_USE_SELF_COLLISION | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
+        self.robot = p.loadMJCF(os.path.join(pybullet_data.getDataPath(), spec.mjcf), flags=flags)[0]
+        names, links = {}, {}
+        for j in range(p.getNumJoints(self.robot)):
+            info = p.getJointInfo(self.robot, j)
+            links[info[12].decode()] = j
+            if info[2] == pybullet.JOINT_REVOLUTE:
+                names[info[1].decode()] = (j, info[8], info[9])
+        self.joints = [j for j, _, _ in names.values()]  # observation order: pybullet's joint order
+        lo = np.array([lo for _, lo, _ in names.values()])
+        hi = np.array([hi for _, _, hi in names.values()])
+        self._joint_mid, self._joint_half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        self.motors = [names[m][0] for m in spec.motors]  # action order: the robot's motor list
+        self._power = np.asarray(spec.power, dtype=np.float64)
+        self.feet = [links[f] for f in spec.feet]
+        self._wall_ids = []
+        if self.deceptive:
+            for box in spec.trap:
+                shape = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=box.half_extents)
+                visual = p.createVisualShape(
+                    pybullet.GEOM_BOX, halfExtents=box.half_extents, rgbaColor=[0.55, 0.55, 0.6, 1]
+                )
+                self._wall_ids.append(p.createMultiBody(0, shape, visual, basePosition=box.center))
+        for j in self.joints:
+            p.setJointMotorControl2(self.robot, j, pybullet.VELOCITY_CONTROL, force=0)
+        self._state = p.saveState()
+
+    # -- the gymnasium API ------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        p = self._p
+        p.restoreState(self._state)
+        for j, q in zip(self.joints, self.np_random.uniform(-0.1, 0.1, len(self.joints)), strict=True):
+            p.resetJointState(self.robot, j, targetValue=q, targetVelocity=0.0)
+        for j in self.joints:
+            p.setJointMotorControl2(self.robot, j, pybullet.VELOCITY_CONTROL, force=0)
+        p.performCollisionDetection()  # contacts of this state, not the last episode's
+        if self.directional:
+            self._direction = DIRECTIONS[int(self.np_random.integers(8))]
+        self._t = 0
+        self._initial_z = None
+        obs, _ = self._observe()
+        return obs, self._info()
+
+    def step(self, action):
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        self._p.setJointMotorControlArray(
+            self.robot, self.motors, pybullet.TORQUE_CONTROL, forces=(self._power * a).tolist()
+        )
+        self._p.stepSimulation()
+        self._t += 1
+        obs, finite = self._observe()
+        fallen = self._xyz[2] <= self.spec_robot.fall_z
+        terminated = (not finite) or (self.terminate_on_fall and fallen)
+        truncated = (not terminated) and self._t >= self.max_steps
+        info = self._info()
+        info["fallen"] = bool(fallen)
+        info["non_finite"] = not finite
+        return obs, 0.0, terminated, truncated, info
+
+    # -- state --------------------------------------------------------------------------------
+    def _observe(self) -> tuple[np.ndarray, bool]:
+        p = self._p
+        pos, orn = p.getBasePositionAndOrientation(self.robot)
+        vel, _ = p.getBaseVelocity(self.robot)
+        roll, pitch, yaw = p.getEulerFromQuaternion(orn)
+        self._xyz = pos
+        if self._initial_z is None:
+            self._initial_z = pos[2]
+        angle = math.atan2(TARGET[1] - pos[1], TARGET[0] - pos[0]) - yaw
+        c, s = math.cos(-yaw), math.sin(-yaw)
+        vx, vy = c * vel[0] - s * vel[1], s * vel[0] + c * vel[1]
+        states = p.getJointStates(self.robot, self.joints)
+        q = np.fromiter((st[0] for st in states), np.float64, len(states))
+        qd = np.fromiter((st[1] for st in states), np.float64, len(states))
+        joints = np.empty(2 * len(states))
+        joints[0::2] = (q - self._joint_mid) / self._joint_half
+        joints[1::2] = 0.1 * qd
+        contact_links = {cp[3] for cp in p.getContactPoints(bodyA=self.robot, bodyB=self.floor)}
+        feet = [1.0 if f in contact_links else 0.0 for f in self.feet]
+        head = [
+            pos[2] - self._initial_z,
+            math.sin(angle),
+            math.cos(angle),
+            0.3 * vx,
+            0.3 * vy,
+            0.3 * vel[2],
+            roll,
+            pitch,
+        ]
+        parts = [head, joints, feet] + ([self._direction] if self.directional else [])
+        obs = np.concatenate(parts).astype(np.float32)
+        finite = bool(np.isfinite(obs).all() and np.isfinite(pos).all())
+        return np.clip(obs, -5.0, 5.0), finite
+
+    def _info(self) -> dict:
+        xy = np.asarray(self._xyz[:2], dtype=np.float32)
+        fitness = float(xy @ self._direction) if self.directional else float(xy[0])
+        info = {"fitness": np.float32(fitness), "bc": xy}
+        if self.deceptive:
+            info["escaped"] = np.bool_(xy[0] > self.spec_robot.escape_x)
+        if self.directional:
+            info["direction"] = self._direction.copy()
+        return info
+
+    @property
+    def walls_xy(self) -> np.ndarray | None:
+        """The trap's walls seen from above, as (n, 4) boxes [x_lo, x_hi, y_lo, y_hi] (None without)."""
+        if not self.deceptive:
+            return None
+        return np.array(
+            [
+                [
+                    b.center[0] - b.half_extents[0],
+                    b.center[0] + b.half_extents[0],
+                    b.center[1] - b.half_extents[1],
+                    b.center[1] + b.half_extents[1],
+                ]
+                for b in self.spec_robot.trap
+            ]
+        )
+
+    @property
+    def torso_xyz(self) -> tuple[float, float, float]:
+        return tuple(self._xyz)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return render_frame(self._p, self._xyz)
+
+    def close(self) -> None:
+        if getattr(self, "_p", None) is not None:
+            self._p.disconnect()
+            self._p = None
+
+
+def render_frame(p: BulletClient, target, width: int = 480, height: int = 360) -> np.ndarray:
+    """An RGB frame from pybullet's software renderer, the camera following ``target``."""
+    view = p.computeViewMatrixFromYawPitchRoll(
+        cameraTargetPosition=[target[0], target[1], 0.5],
+        distance=7.0,
+        yaw=50.0,
+        pitch=-35.0,
+        roll=0,
+        upAxisIndex=2,
+    )
+    proj = p.computeProjectionMatrixFOV(fov=60, aspect=width / height, nearVal=0.1, farVal=100.0)
+    _, _, rgba, _, _ = p.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)
+    return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]

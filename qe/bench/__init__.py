@@ -1,0 +1,1 @@
+"""Benchmarks that print measured figures side by side: ``python -m qe.bench env``."""

@@ -1,0 +1,20 @@
+"""``python -m qe.bench <name>``: run one benchmark (``env``)."""
+
+from __future__ import annotations
+
+import argparse
+
+from . import env as env_bench
+
+BENCHES = {"env": env_bench.main}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(prog="python -m qe.bench", description=__doc__)
+    parser.add_argument("name", choices=sorted(BENCHES))
+    args, rest = parser.parse_known_args()
+    BENCHES[args.name](rest)
+
+
+if __name__ == "__main__":
+    main()

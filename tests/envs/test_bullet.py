@@ -1,0 +1,142 @@
+"""The PyBullet robots: sizes, termination, fitness and BC, the variants, reproducibility."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from torchrl.envs.utils import check_env_specs
+
+import envs
+from envs.bullet import ANT, HUMANOID, WalkerEnv
+from qe.policy import MLPPolicy
+from qe.tasks import make_gym_env
+
+SIZES = {
+    "qe/Ant-v0": (28, 8, 75_272),
+    "qe/Humanoid-v0": (44, 17, 81_681),
+    "qe/DirectionalAnt-v0": (30, 8, 75_784),
+    "qe/DirectionalHumanoid-v0": (46, 17, 82_193),
+    "qe/DeceptiveAnt-v0": (28, 8, 75_272),
+    "qe/DeceptiveHumanoid-v0": (44, 17, 81_681),
+}
+
+
+@pytest.mark.parametrize("env_id", envs.BULLET_IDS)
+def test_sizes_and_the_paper_network(env_id):
+    obs_dim, act_dim, n_params = SIZES[env_id]
+    env = gym.make(env_id)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (obs_dim,) and env.action_space.shape == (act_dim,)
+    assert MLPPolicy(obs_dim, act_dim, hidden=(256, 256)).num_params == n_params
+    assert {"fitness", "bc"} <= set(info) and ("escaped" in info) == ("Deceptive" in env_id)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", envs.BULLET_IDS)
+def test_reachable_as_a_torchrl_env(env_id):
+    keys = ["fitness", "bc", "escaped"] if "Deceptive" in env_id else ["fitness", "bc"]
+    env = make_gym_env(1, env_id, info_keys=keys)
+    check_env_specs(env)
+    assert env.observation_spec["observation"].shape[-1] == SIZES[env_id][0]
+    env.close()
+
+
+def final_state(env, action, steps=2000):
+    for _ in range(steps):
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            return obs, terminated, truncated, info
+    raise AssertionError("episode did not end")
+
+
+@pytest.mark.parametrize("robot", ["ant", "humanoid"])
+def test_no_torque_falls_and_terminates_with_fitness_and_bc_of_the_torso(robot):
+    env = WalkerEnv(robot)
+    env.reset(seed=1)
+    _, terminated, truncated, info = final_state(env, np.zeros(env.action_space.shape))
+    assert terminated and not truncated and info["fallen"]
+    x, y, z = env.torso_xyz
+    assert z <= env.spec_robot.fall_z
+    assert info["fitness"] == pytest.approx(x) and np.allclose(info["bc"], [x, y])
+    assert env._t < 200  # a torque-free robot collapses within a few seconds
+    env.close()
+
+
+def test_truncated_episode_reports_its_fitness():
+    env = WalkerEnv("ant", max_steps=40, terminate_on_fall=False)
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for t in range(40):
+        _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 8))
+        assert truncated == (t == 39) and not terminated
+    x, y, _ = env.torso_xyz
+    assert info["fitness"] == pytest.approx(x) and np.allclose(info["bc"], [x, y])
+    env.close()
+
+
+def test_directional_fitness_is_the_projection_and_all_directions_occur():
+    env = WalkerEnv("ant", directional=True, max_steps=20)
+    seen = set()
+    for seed in range(40):
+        obs, info = env.reset(seed=seed)
+        d = obs[-2:]
+        assert np.allclose(d, info["direction"])
+        seen.add(int(round(np.degrees(np.arctan2(d[1], d[0])))) % 360)
+    assert seen == {0, 45, 90, 135, 180, 225, 270, 315}
+    _, _, _, info = final_state(env, np.full(8, 0.5))
+    assert info["fitness"] == pytest.approx(float(np.dot(info["bc"], info["direction"])), abs=1e-5)
+    env.close()
+
+
+@pytest.mark.parametrize("spec", [ANT, HUMANOID], ids=["ant", "humanoid"])
+def test_deceptive_wall_stops_a_robot_driven_into_it(spec):
+    front = spec.trap[0]
+    face = front.center[0] - front.half_extents[0]
+
+    def launch(deceptive):
+        env = WalkerEnv(spec.name, deceptive=deceptive, terminate_on_fall=False, max_steps=150)
+        env.reset(seed=0)
+        p = env._p
+        p.resetBasePositionAndOrientation(env.robot, [face - 2.0, 0.0, 1.5], [0, 0, 0, 1])
+        p.resetBaseVelocity(env.robot, [12.0, 0.0, 0.0], [0, 0, 0])
+        max_x = max(env.step(np.zeros(env.action_space.shape))[4]["bc"][0] for _ in range(150))
+        env.close()
+        return max_x
+
+    assert launch(deceptive=True) < face
+    assert launch(deceptive=False) > face + 0.5
+
+
+def episode(env, seed, steps=120):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        out.append(obs)
+        if terminated or truncated:
+            break
+    return np.stack(out)
+
+
+@pytest.mark.parametrize("robot", ["ant", "humanoid"])
+def test_seeded_episodes_repeat_exactly(robot):
+    env = WalkerEnv(robot, deceptive=True)
+    first = episode(env, 5)
+    episode(env, 6)
+    again = episode(env, 5)
+    fresh = episode(WalkerEnv(robot, deceptive=True), 5)
+    assert np.array_equal(first, again) and np.array_equal(first, fresh)
+    assert not np.array_equal(first[:20], episode(env, 7)[:20])
+
+
+def test_episode_is_the_same_in_another_process():
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np; from tests.envs.test_bullet import episode; from envs.bullet import WalkerEnv;"
+        "print(episode(WalkerEnv('humanoid', directional=True), 11).tobytes().hex())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    here = episode(WalkerEnv("humanoid", directional=True), 11).tobytes().hex()
+    assert out.strip().splitlines()[-1] == here

@@ -1,0 +1,65 @@
+"""The render command on a real run, and the env benchmark's output format (not its speed)."""
+
+import json
+import subprocess
+import sys
+
+from PIL import Image
+
+from qe.bench.env import main as bench_env
+
+from .conftest import FAST, ROOT, run_cli
+
+
+def test_render_writes_a_gif_of_the_centre_policy(tmp_path):
+    run_dir = tmp_path / "ant"
+    out = run_cli(
+        "env=deceptive_ant",
+        *FAST,
+        "population=4",
+        "generations=1",
+        "center_episodes=1",
+        f"hydra.run.dir={run_dir}",
+    )
+    assert out.returncode == 0, out.stderr
+    res = subprocess.run(
+        [sys.executable, "-m", "qe.render", str(run_dir), "--max-steps", "40", "--frame-every", "10"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr
+    gif = Image.open(run_dir / "policy.gif")
+    assert gif.n_frames >= 3 and gif.size == (480, 360)
+    frame = Image.open(run_dir / "policy.png").convert("L")
+    lo, hi = frame.getextrema()
+    assert hi - lo > 50  # a real picture, not a blank frame
+
+
+def test_render_refuses_a_run_without_a_checkpoint(tmp_path):
+    res = subprocess.run(
+        [sys.executable, "-m", "qe.render", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode != 0 and "no checkpoint" in res.stderr
+
+
+def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
+    results = bench_env(["--steps", "50", "--rounds", "1", "--resets", "5", "--envs", "qe/Ant-v0"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert json.loads(lines[-1]) == results
+    r = results["qe/Ant-v0"]
+    for key in (
+        "bare_steps_per_s",
+        "env_steps_per_s",
+        "torchrl_steps_per_s",
+        "ratio_env",
+        "ratio_torchrl",
+        "reset_ms",
+    ):
+        assert r[key] > 0
+    assert r["ratio_env"] == round(r["env_steps_per_s"] / r["bare_steps_per_s"], 3)
