@@ -9,6 +9,7 @@ so the last one of an episode, terminated or truncated, carries them.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -76,7 +77,7 @@ class WalkerEnv(gym.Env):
         self.joints = [j for j, _, _ in names.values()]  # observation order: pybullet's joint order
         lo = np.array([lo for _, lo, _ in names.values()])
         hi = np.array([hi for _, _, hi in names.values()])
-        self._joint_mid, self._joint_half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        self._mid, self._half = (0.5 * (lo + hi)).tolist(), (0.5 * (hi - lo)).tolist()
         self.motors = [names[m][0] for m in spec.motors]  # action order: the robot's motor list
         self._power = np.asarray(spec.power, dtype=np.float64)
         self.feet = [links[f] for f in spec.feet]
@@ -91,6 +92,26 @@ class WalkerEnv(gym.Env):
         for j in self.joints:
             p.setJointMotorControl2(self.robot, j, pybullet.VELOCITY_CONTROL, force=0)
         self._state = p.saveState()
+        # The per-step calls, bound once: BulletClient builds a new partial on every attribute access.
+        cid = p._client
+        self._set_torques = functools.partial(
+            pybullet.setJointMotorControlArray,
+            self.robot,
+            self.motors,
+            pybullet.TORQUE_CONTROL,
+            physicsClientId=cid,
+        )
+        self._step_simulation = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
+        self._base_pose = functools.partial(
+            pybullet.getBasePositionAndOrientation, self.robot, physicsClientId=cid
+        )
+        self._base_velocity = functools.partial(pybullet.getBaseVelocity, self.robot, physicsClientId=cid)
+        self._joint_states = functools.partial(
+            pybullet.getJointStates, self.robot, self.joints, physicsClientId=cid
+        )
+        self._floor_contacts = functools.partial(
+            pybullet.getContactPoints, bodyA=self.robot, bodyB=self.floor, physicsClientId=cid
+        )
 
     # -- the gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -110,11 +131,9 @@ class WalkerEnv(gym.Env):
         return obs, self._info()
 
     def step(self, action):
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        self._p.setJointMotorControlArray(
-            self.robot, self.motors, pybullet.TORQUE_CONTROL, forces=(self._power * a).tolist()
-        )
-        self._p.stepSimulation()
+        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64), -1.0), 1.0)
+        self._set_torques(forces=(self._power * a).tolist())
+        self._step_simulation()
         self._t += 1
         obs, finite = self._observe()
         fallen = self._xyz[2] <= self.spec_robot.fall_z
@@ -127,38 +146,34 @@ class WalkerEnv(gym.Env):
 
     # -- state --------------------------------------------------------------------------------
     def _observe(self) -> tuple[np.ndarray, bool]:
-        p = self._p
-        pos, orn = p.getBasePositionAndOrientation(self.robot)
-        vel, _ = p.getBaseVelocity(self.robot)
-        roll, pitch, yaw = p.getEulerFromQuaternion(orn)
+        """The original's observation; plain Python on small lists, as numpy's per-call cost dominates."""
+        pos, orn = self._base_pose()
+        vel, _ = self._base_velocity()
+        roll, pitch, yaw = pybullet.getEulerFromQuaternion(orn)
         self._xyz = pos
         if self._initial_z is None:
             self._initial_z = pos[2]
         angle = math.atan2(TARGET[1] - pos[1], TARGET[0] - pos[0]) - yaw
         c, s = math.cos(-yaw), math.sin(-yaw)
-        vx, vy = c * vel[0] - s * vel[1], s * vel[0] + c * vel[1]
-        states = p.getJointStates(self.robot, self.joints)
-        q = np.fromiter((st[0] for st in states), np.float64, len(states))
-        qd = np.fromiter((st[1] for st in states), np.float64, len(states))
-        joints = np.empty(2 * len(states))
-        joints[0::2] = (q - self._joint_mid) / self._joint_half
-        joints[1::2] = 0.1 * qd
-        contact_links = {cp[3] for cp in p.getContactPoints(bodyA=self.robot, bodyB=self.floor)}
-        feet = [1.0 if f in contact_links else 0.0 for f in self.feet]
-        head = [
+        obs = [
             pos[2] - self._initial_z,
             math.sin(angle),
             math.cos(angle),
-            0.3 * vx,
-            0.3 * vy,
+            0.3 * (c * vel[0] - s * vel[1]),
+            0.3 * (s * vel[0] + c * vel[1]),
             0.3 * vel[2],
             roll,
             pitch,
         ]
-        parts = [head, joints, feet] + ([self._direction] if self.directional else [])
-        obs = np.concatenate(parts).astype(np.float32)
-        finite = bool(np.isfinite(obs).all() and np.isfinite(pos).all())
-        return np.clip(obs, -5.0, 5.0), finite
+        for (q, qd, _, _), mid, half in zip(self._joint_states(), self._mid, self._half, strict=True):
+            obs.append((q - mid) / half)
+            obs.append(0.1 * qd)
+        touching = {cp[3] for cp in self._floor_contacts()}
+        obs.extend(1.0 if f in touching else 0.0 for f in self.feet)
+        if self.directional:
+            obs.extend(self._direction.tolist())
+        finite = math.isfinite(sum(obs) + pos[0] + pos[1] + pos[2])
+        return np.clip(np.array(obs, dtype=np.float32), -5.0, 5.0), finite
 
     def _info(self) -> dict:
         xy = np.asarray(self._xyz[:2], dtype=np.float32)

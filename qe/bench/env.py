@@ -38,10 +38,12 @@ def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     actions = rng.uniform(-1, 1, (steps, own.action_space.shape[0]))
 
     def bare(n):
-        p, body, motors, power = bare_env._p, bare_env.robot, bare_env.motors, bare_env._power
+        cid, body, motors, power = bare_env._p._client, bare_env.robot, bare_env.motors, bare_env._power
         for a in actions[:n]:
-            p.setJointMotorControlArray(body, motors, pybullet.TORQUE_CONTROL, forces=(power * a).tolist())
-            p.stepSimulation()
+            pybullet.setJointMotorControlArray(
+                body, motors, pybullet.TORQUE_CONTROL, forces=(power * a).tolist(), physicsClientId=cid
+            )
+            pybullet.stepSimulation(physicsClientId=cid)
 
     def own_step(n):
         for a in actions[:n]:
