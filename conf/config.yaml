@@ -7,6 +7,7 @@ defaults:
   - _self_
 
 seed: 0
+workers: auto             # evaluation processes (a gloo group on this machine); auto = every core
 mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their negatives
 center_episodes: 5        # noiseless episodes of μ per generation, for `center_fitness` (logging only)
 resume: false             # continue from checkpoint.pt in the run directory

@@ -188,13 +188,24 @@ class PointEnv(EnvBase):
         return TensorDict(out, batch_size=self.batch_size)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        """Reset every robot, or those in ``_reset``; ``episode_seed`` seeds each reset episode."""
         n = self.batch_size[0]
+        mask = torch.ones(n, dtype=torch.bool)
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict["_reset"].reshape(n)
         if tensordict is not None and "episode_seed" in tensordict.keys():
-            self._seeds = tensordict["episode_seed"].reshape(n).to(torch.int64).clone()
-        self._pos = torch.zeros(n, 2)
-        self._blocked = torch.zeros(n, 2)
-        self._t = torch.zeros(n, dtype=torch.int64)
-        self._dir = self.world.directions(self._seeds)
+            seeds = tensordict["episode_seed"].reshape(n).to(torch.int64)
+            self._seeds = torch.where(mask, seeds, self._seeds)
+        if not hasattr(self, "_pos") or mask.all():
+            self._pos, self._blocked = torch.zeros(n, 2), torch.zeros(n, 2)
+            self._t = torch.zeros(n, dtype=torch.int64)
+            self._dir = self.world.directions(self._seeds)
+        else:
+            m = mask[:, None]
+            self._pos = torch.where(m, 0.0, self._pos)
+            self._blocked = torch.where(m, 0.0, self._blocked)
+            self._t = torch.where(mask, 0, self._t)
+            self._dir = torch.where(m, self.world.directions(self._seeds), self._dir)
         return self._state_td()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -1,13 +1,14 @@
-"""Episodes of K policies in a TorchRL env of K copies: obs → normalise → policy → step, until done.
+"""Episodes in a TorchRL env of K slots: obs → normalise → policy (K networks at once) → step.
 
-Returns each episode's final ``fitness`` and ``bc`` (and any other per-episode entries the env reports,
-such as ``escaped``), its length, and the observation sums of the episodes chosen for recording.
+A slot whose episode ends takes the next job from the work source and is reset alone, so K policies keep
+stepping together until the work runs out. Each episode's final ``fitness``, ``bc`` (and any other
+per-episode entries the env reports, such as ``escaped``), its length, and, for recorded episodes, its
+observation sums are returned per job.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import torch
 from tensordict import TensorDict
@@ -15,95 +16,142 @@ from torch import Tensor
 from torchrl.envs import EnvBase
 
 from .policy import MLPPolicy
+from .tasks.base import Evaluation, Jobs
 
 RESULT_KEYS = ("fitness", "bc")
 
 
-@dataclass
-class EpisodeBatch:
-    """Outcome of K episodes, one per policy."""
+def reset_slots(env: EnvBase, mask: Tensor, seeds: Tensor, current: TensorDict | None = None) -> TensorDict:
+    """Reset the slots in ``mask`` with their episode seeds; the output holds every slot's state.
 
-    fitness: Tensor
-    bc: Tensor
-    lengths: Tensor
-    extras: dict[str, Tensor] = field(default_factory=dict)
-    obs_sum: Tensor | None = None
-    obs_sumsq: Tensor | None = None
-    obs_count: int = 0
-
-
-def reset_seeded(env: EnvBase, seeds: Tensor) -> TensorDict:
-    """Reset so that episode k is a pure function of ``seeds[k]``.
-
-    A batched env of this project reads ``episode_seed`` from the reset tensordict; a single env (a
-    TorchRL gymnasium wrapper) is reset with gymnasium's ``seed=``.
+    Batched envs of this project read ``_reset`` and ``episode_seed``; an unbatched env (TorchRL's
+    ``GymEnv``, one slot) is reset with gymnasium's ``seed=``.
     """
     if env.batch_size == torch.Size([]):
-        if seeds.numel() != 1:
-            raise ValueError(f"an unbatched env runs one episode at a time, got {seeds.numel()} seeds")
         return env.reset(seed=int(seeds.reshape(-1)[0]))
-    return env.reset(TensorDict({"episode_seed": seeds.reshape(env.batch_size)}, batch_size=env.batch_size))
+    k = env.batch_size[0]
+    td = TensorDict(
+        {"_reset": mask.reshape(k, 1), "episode_seed": seeds.reshape(k)}, batch_size=env.batch_size
+    )
+    for key in ("done", "terminated", "truncated"):
+        td[key] = current[key] if current is not None else torch.zeros(k, 1, dtype=torch.bool)
+    return env.reset(td)
 
 
-def rollout(
+def stream_episodes(
     env: EnvBase,
     policy: MLPPolicy,
-    params: Tensor,
-    seeds: Tensor,
+    jobs: Jobs,
+    work,
     obs_mean: Tensor,
     obs_std: Tensor,
     obs_clip: float,
-    record: Tensor,
     max_steps: int,
     extra_keys: Sequence[str] = (),
-) -> EpisodeBatch:
-    """Run one episode per row of ``params`` (K, D) in ``env`` (batch of K, or unbatched for K = 1)."""
-    k = params.shape[0]
-    shape = env.batch_size
-    td = reset_seeded(env, seeds)
-    alive = torch.ones(k, dtype=torch.bool)
-    lengths = torch.zeros(k, dtype=torch.int64)
-    final: dict[str, Tensor] = {}
-    obs_sum = torch.zeros(policy.obs_dim, dtype=torch.float64)
-    obs_sumsq = torch.zeros(policy.obs_dim, dtype=torch.float64)
-    obs_count = 0
-    nxt = td
-    for _ in range(max_steps):
+) -> Evaluation:
+    """Run the jobs ``work`` hands out, K at a time, refilling slots as episodes end."""
+    k = 1 if env.batch_size == torch.Size([]) else env.batch_size[0]
+    shape, keys = env.batch_size, (*RESULT_KEYS, *extra_keys)
+    slot_job = torch.full((k,), -1, dtype=torch.int64)
+    slot_steps = torch.zeros(k, dtype=torch.int64)
+    params = torch.zeros(k, policy.num_params)
+    obs_sum = torch.zeros(k, policy.obs_dim, dtype=torch.float64)
+    obs_sumsq = torch.zeros_like(obs_sum)
+    out: dict[str, list[Tensor]] = {key: [] for key in (*keys, "index", "length")}
+    rec: dict[str, list[Tensor]] = {key: [] for key in ("index", "sum", "sumsq", "count")}
+
+    def fill(free: Tensor) -> Tensor:
+        """Give the free slots new jobs; returns the slots that got one."""
+        new = work.take(int(free.numel()))
+        slots = free[: new.numel()]
+        slot_job[free] = -1
+        if new.numel():
+            slot_job[slots] = new
+            slot_steps[slots] = 0
+            params[slots] = jobs.params(new).to(params.dtype)
+            obs_sum[slots] = 0.0
+            obs_sumsq[slots] = 0.0
+        return slots
+
+    slots = fill(torch.arange(k))
+    if slots.numel() == 0:
+        return _empty(policy)
+    seeds = torch.zeros(k, dtype=torch.int64)
+    seeds[slots] = jobs.seeds[slot_job[slots]]
+    mask = torch.zeros(k, dtype=torch.bool)
+    mask[slots] = True
+    td = reset_slots(env, mask, seeds)
+    while (slot_job >= 0).any():
+        active = slot_job >= 0
         obs = td["observation"].reshape(k, -1)
-        rec = record & alive
-        if rec.any():
-            o = obs[rec].double()
-            obs_sum += o.sum(0)
-            obs_sumsq += (o * o).sum(0)
-            obs_count += o.shape[0]
+        recording = active & jobs.record[slot_job.clamp(min=0)]
+        if recording.any():
+            o = obs[recording].double()
+            obs_sum[recording] += o
+            obs_sumsq[recording] += o * o
         norm = torch.clamp((obs - obs_mean) / obs_std, -obs_clip, obs_clip)
         td["action"] = policy(params, norm).reshape(*shape, -1)
         nxt = env.step(td)["next"]
-        lengths += alive.long()
-        done = nxt["done"].reshape(k)
-        finished = alive & done
-        if finished.any():
-            _collect(final, nxt, finished, k, (*RESULT_KEYS, *extra_keys))
-        alive &= ~done
-        if not alive.any():
-            break
-        td = nxt
-    if alive.any():
-        _collect(final, nxt, alive, k, (*RESULT_KEYS, *extra_keys))
-    return EpisodeBatch(
-        fitness=final["fitness"],
-        bc=final["bc"],
-        lengths=lengths,
-        extras={key: final[key] for key in extra_keys},
-        obs_sum=obs_sum,
-        obs_sumsq=obs_sumsq,
-        obs_count=obs_count,
+        slot_steps += active.long()
+        done = active & (nxt["done"].reshape(k) | (slot_steps >= max_steps))
+        if not done.any():
+            td = nxt
+            continue
+        finished = torch.nonzero(done).reshape(-1)
+        for key in keys:
+            value = nxt[key].reshape(k, *nxt[key].shape[len(nxt.batch_size) :])
+            out[key].append(value[finished].clone())
+        out["index"].append(slot_job[finished].clone())
+        out["length"].append(slot_steps[finished].clone())
+        recorded = finished[jobs.record[slot_job[finished]]]
+        if recorded.numel():
+            rec["index"].append(slot_job[recorded].clone())
+            rec["sum"].append(obs_sum[recorded].clone())
+            rec["sumsq"].append(obs_sumsq[recorded].clone())
+            rec["count"].append(slot_steps[recorded].double())
+        refilled = fill(finished)
+        if refilled.numel() == 0 or not (slot_job >= 0).any():
+            td = nxt
+            continue
+        mask = torch.zeros(k, dtype=torch.bool)
+        mask[refilled] = True
+        seeds = torch.zeros(k, dtype=torch.int64)
+        seeds[refilled] = jobs.seeds[slot_job[refilled]]
+        reset = reset_slots(env, mask, seeds, nxt)
+        td = _merge_reset(nxt, reset, mask) if k > 1 else reset
+    lengths = torch.cat(out["length"])
+    return Evaluation(
+        indices=torch.cat(out["index"]),
+        fitness=torch.cat(out["fitness"]).double(),
+        bc=torch.cat(out["bc"]).double(),
+        extras={**{key: torch.cat(out[key]) for key in extra_keys}, "episode_length": lengths},
+        steps=int(lengths.sum()),
+        obs_index=torch.cat(rec["index"]) if rec["index"] else torch.zeros(0, dtype=torch.int64),
+        obs_sum=torch.cat(rec["sum"]) if rec["sum"] else torch.zeros(0, policy.obs_dim, dtype=torch.float64),
+        obs_sumsq=torch.cat(rec["sumsq"])
+        if rec["sumsq"]
+        else torch.zeros(0, policy.obs_dim, dtype=torch.float64),
+        obs_count=torch.cat(rec["count"]) if rec["count"] else torch.zeros(0, dtype=torch.float64),
     )
 
 
-def _collect(final: dict[str, Tensor], nxt: TensorDict, mask: Tensor, k: int, keys: Sequence[str]) -> None:
-    for key in keys:
-        value = nxt[key].reshape(k, *nxt[key].shape[len(nxt.batch_size) :])
-        if key not in final:
-            final[key] = torch.zeros_like(value)
-        final[key][mask] = value[mask]
+def _merge_reset(nxt: TensorDict, reset: TensorDict, mask: Tensor) -> TensorDict:
+    """Observations after a partial reset: the reset slots' new state, the others' stepped state."""
+    merged = nxt.clone(False)
+    merged["observation"] = torch.where(mask[:, None], reset["observation"], nxt["observation"])
+    return merged
+
+
+def _empty(policy: MLPPolicy) -> Evaluation:
+    none = torch.zeros(0, dtype=torch.int64)
+    return Evaluation(
+        indices=none,
+        fitness=torch.zeros(0, dtype=torch.float64),
+        bc=torch.zeros(0, 2, dtype=torch.float64),
+        extras={},
+        steps=0,
+        obs_index=none,
+        obs_sum=torch.zeros(0, policy.obs_dim, dtype=torch.float64),
+        obs_sumsq=torch.zeros(0, policy.obs_dim, dtype=torch.float64),
+        obs_count=torch.zeros(0, dtype=torch.float64),
+    )

@@ -15,7 +15,9 @@ from tqdm import tqdm
 
 from objectives import Objective
 
+from .distributed import DistContext
 from .es import MirroredES
+from .evaluator import Evaluator
 from .obs_norm import ObsNormalizer
 from .outputs import RunOutputs
 from .rankers import Ranker
@@ -62,12 +64,16 @@ class Trainer:
         obs_norm: dict | None = None,
         progress: bool = True,
         on_generation: Callable[[dict], None] | None = None,
+        context: DistContext | None = None,
     ) -> None:
         self.task, self.objectives, self.ranker, self.es = task, dict(objectives), ranker, es
         self.outputs = outputs
+        self.context = context
+        self.is_main = context is None or context.is_main
+        self.evaluator = Evaluator(task, es.noise, context)
         self.seed, self.generations = int(seed), int(generations)
         self.center_episodes, self.population_every = int(center_episodes), int(population_every)
-        self.progress, self.on_generation = progress, on_generation
+        self.progress, self.on_generation = progress and self.is_main, on_generation
         self.es.noise.check_dim(task.num_params)
         self.center = task.init_params(generator(self.seed, 0, INIT_STREAM)).clone().requires_grad_(False)
         self.optimizer = make_optimizer([self.center])
@@ -105,16 +111,15 @@ class Trainer:
         """One generation; returns its metrics row."""
         g, t0 = self.generation, time.perf_counter()
         offspring = self.es.ask(self.center, self.seed, g)
-        ev = self.task.evaluate(offspring, self.es.noise, self.seed, g, self.obs_norm)
+        ev = self.evaluator.offspring(offspring, self.seed, g, self.obs_norm)
         scores = score_matrix(self.objectives, ev)
         utilities = self.ranker(scores)
         grad = self.es.gradient(offspring, utilities)
-        center_ev = self.task.evaluate_center(
-            offspring.center, self.seed, g, self.center_episodes, self.obs_norm
-        )
+        center_ev = self.evaluator.center(offspring.center, self.seed, g, self.center_episodes, self.obs_norm)
         self.es.step(self.optimizer, self.center, grad)
-        if self.obs_norm is not None and ev.obs_count:
-            self.obs_norm.increment(ev.obs_sum, ev.obs_sumsq, ev.obs_count)
+        totals = ev.obs_totals()
+        if self.obs_norm is not None and totals is not None:
+            self.obs_norm.increment(*totals)
         dt = time.perf_counter() - t0
         steps = ev.steps + center_ev.steps
         self.env_steps += steps
@@ -149,14 +154,16 @@ class Trainer:
         while self.generation < self.generations:
             row = self.step()
             g = row["generation"]
+            rows.append(row)
+            bar.update(1)
+            if not self.is_main:
+                continue
             self.outputs.append_metrics(row)
             if g % self.population_every == 0 or self.generation == self.generations:
                 self.save_population(g, self.last)
             self.outputs.save_checkpoint(self.state_dict())
             if self.on_generation is not None:
                 self.on_generation(row)
-            rows.append(row)
-            bar.update(1)
             bar.set_postfix(
                 fit=f"{row['fitness_mean']:.3g}",
                 evo=f"{row['evolvability']:.3g}",

@@ -9,7 +9,7 @@ task:
     env_id: ${env.id}
     info_keys: ${env.info_keys}
   max_steps: 1000         # the env truncates at 1000 steps (16.5 s) itself
-  batch_size: 1
+  batch_size: 16          # envs stepped together by one worker (one batched matmul per layer)
   obs_record_prob: 0.01
   extra_keys: []
   policy:

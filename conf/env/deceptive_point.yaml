@@ -17,7 +17,7 @@ task:
       half_width: 2.5     # side walls at y = ±half_width
       thickness: 0.2
   max_steps: ${.make_env.max_steps}
-  batch_size: 1000        # robots stepped together (one batched env, one batched matmul per layer)
+  batch_size: 500         # robots stepped together per worker (one batched env, one batched matmul per layer)
   obs_record_prob: 0.01   # chance an episode's observations update the running statistics
   extra_keys: [escaped]
   policy:

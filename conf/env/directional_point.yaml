@@ -12,7 +12,7 @@ task:
     directional: true
     trap: null
   max_steps: ${.make_env.max_steps}
-  batch_size: 1000        # robots stepped together (one batched env, one batched matmul per layer)
+  batch_size: 500         # robots stepped together per worker (one batched env, one batched matmul per layer)
   obs_record_prob: 0.01   # chance an episode's observations update the running statistics
   extra_keys: []
   policy:

@@ -7,7 +7,7 @@ paper_generations: 200
 task:
   _target_: qe.tasks.EnvTask
   make_env:
-    _target_: qe.tasks.make_gym_env
+    _target_: qe.tasks.make_torchrl_gym_env
     _partial_: true
     env_id: ${env.id}
     info_keys: ${env.info_keys}

@@ -1,12 +1,13 @@
-"""``python -m qe.bench <name>``: run one benchmark (``env``)."""
+"""``python -m qe.bench <name>``: run one benchmark (``env`` or ``throughput``)."""
 
 from __future__ import annotations
 
 import argparse
 
 from . import env as env_bench
+from . import throughput
 
-BENCHES = {"env": env_bench.main}
+BENCHES = {"env": env_bench.main, "throughput": throughput.main}
 
 
 def main() -> None:

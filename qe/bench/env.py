@@ -18,7 +18,7 @@ import torch
 
 import envs
 from envs.bullet import WalkerEnv
-from qe.tasks import make_gym_env
+from qe.tasks import make_torchrl_gym_env
 
 
 def _rate(loop, steps: int) -> float:
@@ -31,7 +31,7 @@ def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     kwargs = dict(envs.registry_kwargs(env_id), terminate_on_fall=False, max_steps=10**9)
     bare_env = WalkerEnv(**kwargs)
     own = WalkerEnv(**kwargs)
-    wrapped = make_gym_env(
+    wrapped = make_torchrl_gym_env(
         1, env_id, **{k: v for k, v in kwargs.items() if k not in envs.registry_kwargs(env_id)}
     )
     rng = np.random.default_rng(0)

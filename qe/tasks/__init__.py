@@ -1,8 +1,19 @@
 """Tasks: what the ES optimises. Environment tasks roll out MLP policies; function tasks call a function."""
 
-from .base import Evaluation, Task
+from .base import Evaluation, Jobs, Task, assemble
 from .env import EnvTask
 from .function import FunctionTask, import_callable
-from .gym import make_gym_env
+from .gym import BatchedGymEnv, make_gym_env, make_torchrl_gym_env
 
-__all__ = ["Evaluation", "Task", "EnvTask", "FunctionTask", "import_callable", "make_gym_env"]
+__all__ = [
+    "Evaluation",
+    "Jobs",
+    "Task",
+    "assemble",
+    "EnvTask",
+    "FunctionTask",
+    "import_callable",
+    "make_gym_env",
+    "make_torchrl_gym_env",
+    "BatchedGymEnv",
+]

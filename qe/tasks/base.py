@@ -1,34 +1,84 @@
-"""The Task interface: parameter vectors in, one generation's evaluations (fitness, BC, extras) out."""
+"""The Task interface: jobs (parameter vectors with their episode seeds) in, evaluations out."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import torch
 from torch import Tensor
 
-from qe.es import Offspring
-from qe.noise import NoiseTable
 from qe.obs_norm import ObsNormalizer
 
 
 @dataclass
-class Evaluation:
-    """What a task reports for P parameter vectors: fitness (P,), BC (P, d), per-offspring extras,
-    env steps spent, and the observation sums of recorded episodes (for the running statistics)."""
+class Jobs:
+    """``total`` parameter vectors to evaluate: ``params(indices)`` materialises rows on demand; job i's
+    episode is seeded with ``seeds[i]`` and records its observations if ``record[i]``."""
 
+    total: int
+    params: Callable[[Tensor], Tensor]
+    seeds: Tensor
+    record: Tensor
+
+
+@dataclass
+class Evaluation:
+    """Results for the jobs ``indices``: fitness (n,), BC (n, d), per-job extras, env steps, and the
+    observation sums of the recorded episodes among them (``obs_index`` (r,), ``obs_sum``/``obs_sumsq``
+    (r, o), ``obs_count`` (r,)), kept per episode so that every split of the work sums them alike."""
+
+    indices: Tensor
     fitness: Tensor
     bc: Tensor
     extras: dict[str, Tensor] = field(default_factory=dict)
     steps: int = 0
+    obs_index: Tensor | None = None
     obs_sum: Tensor | None = None
     obs_sumsq: Tensor | None = None
-    obs_count: int = 0
+    obs_count: Tensor | None = None
+
+    def obs_totals(self) -> tuple[Tensor, Tensor, float] | None:
+        """(Σ obs, Σ obs², count) over the recorded episodes, summed in job order."""
+        if self.obs_index is None or self.obs_index.numel() == 0:
+            return None
+        order = torch.argsort(self.obs_index)
+        total, total_sq = torch.zeros_like(self.obs_sum[0]), torch.zeros_like(self.obs_sumsq[0])
+        for i in order.tolist():
+            total += self.obs_sum[i]
+            total_sq += self.obs_sumsq[i]
+        return total, total_sq, float(self.obs_count.sum())
+
+
+def assemble(parts: list[Evaluation], total: int) -> Evaluation:
+    """One Evaluation over jobs 0..total−1 from the parts that ranks (or batches) produced."""
+    parts = [p for p in parts if p.indices.numel()]
+    indices = torch.cat([p.indices for p in parts])
+    if indices.numel() != total or not torch.equal(torch.sort(indices).values, torch.arange(total)):
+        raise RuntimeError(f"evaluations cover {indices.numel()} jobs, expected each of 0..{total - 1} once")
+    order = torch.argsort(indices)
+
+    def cat(xs: list[Tensor]) -> Tensor:
+        return torch.cat(xs)[order]
+
+    keys = parts[0].extras.keys()
+    obs = [p for p in parts if p.obs_index is not None and p.obs_index.numel()]
+    return Evaluation(
+        indices=torch.arange(total),
+        fitness=cat([p.fitness for p in parts]),
+        bc=cat([p.bc for p in parts]),
+        extras={k: cat([p.extras[k] for p in parts]) for k in keys},
+        steps=sum(p.steps for p in parts),
+        obs_index=torch.cat([p.obs_index for p in obs]) if obs else None,
+        obs_sum=torch.cat([p.obs_sum for p in obs]) if obs else None,
+        obs_sumsq=torch.cat([p.obs_sumsq for p in obs]) if obs else None,
+        obs_count=torch.cat([p.obs_count for p in obs]) if obs else None,
+    )
 
 
 class Task(ABC):
-    """A problem the ES optimises: how many parameters, where to start, how to evaluate offspring."""
+    """A problem the ES optimises: how many parameters, where to start, how to evaluate jobs."""
 
     #: Observation size when the task normalises observations (an env task), else None.
     obs_dim: int | None = None
@@ -44,18 +94,5 @@ class Task(ABC):
         """θ0, the initial centre μ."""
 
     @abstractmethod
-    def evaluate(
-        self,
-        offspring: Offspring,
-        noise: NoiseTable,
-        seed: int,
-        generation: int,
-        obs_norm: ObsNormalizer | None,
-    ) -> Evaluation:
-        """Evaluate every offspring of one generation (obs statistics frozen for the generation)."""
-
-    @abstractmethod
-    def evaluate_center(
-        self, center: Tensor, seed: int, generation: int, episodes: int, obs_norm: ObsNormalizer | None
-    ) -> Evaluation:
-        """Evaluate the noiseless centre μ over ``episodes`` episodes (for logging only)."""
+    def evaluate(self, jobs: Jobs, work, obs_norm: ObsNormalizer | None) -> Evaluation:
+        """Evaluate the jobs that ``work.take`` hands this process (obs statistics frozen meanwhile)."""

@@ -8,11 +8,9 @@ from collections.abc import Callable
 import torch
 from torch import Tensor
 
-from qe.es import Offspring
-from qe.noise import NoiseTable
 from qe.obs_norm import ObsNormalizer
 
-from .base import Evaluation, Task
+from .base import Evaluation, Jobs, Task
 
 
 def import_callable(path: str) -> Callable:
@@ -36,13 +34,14 @@ class FunctionTask(Task):
     Any other (P,)-shaped entries the callable returns are passed to objectives as extras.
     """
 
-    def __init__(self, fn: str | Callable, dim: int, init_std: float = 1.0) -> None:
+    def __init__(self, fn: str | Callable, dim: int, init_std: float = 1.0, chunk: int = 4096) -> None:
         if int(dim) < 1:
             raise ValueError(f"function task dim must be >= 1, got {dim}")
         self.fn_name = fn if isinstance(fn, str) else getattr(fn, "__qualname__", repr(fn))
         self.fn = import_callable(fn) if isinstance(fn, str) else fn
         self.dim = int(dim)
         self.init_std = float(init_std)
+        self.chunk = int(chunk)
 
     @property
     def num_params(self) -> int:
@@ -51,34 +50,45 @@ class FunctionTask(Task):
     def init_params(self, generator: torch.Generator) -> Tensor:
         return self.init_std * torch.randn(self.dim, generator=generator)
 
-    def __call__(self, params: Tensor) -> Evaluation:
+    def __call__(self, params: Tensor) -> dict[str, Tensor]:
+        """The callable's output for (n, D) parameters, checked: fitness (n,), bc (n, d), (n,) extras."""
         out = self.fn(params)
-        p = params.shape[0]
+        n = params.shape[0]
         if not isinstance(out, dict) or "fitness" not in out or "bc" not in out:
             raise ValueError(f"function {self.fn_name} must return a dict with 'fitness' and 'bc'")
-        fitness, bc = torch.as_tensor(out["fitness"]), torch.as_tensor(out["bc"])
-        if fitness.shape != (p,):
+        out = {k: torch.as_tensor(v) for k, v in out.items()}
+        if out["fitness"].shape != (n,):
             raise ValueError(
-                f"function {self.fn_name} returned fitness of shape {tuple(fitness.shape)}, expected ({p},)"
+                f"function {self.fn_name} returned fitness of shape {tuple(out['fitness'].shape)}, "
+                f"expected ({n},)"
             )
-        if bc.ndim != 2 or bc.shape[0] != p:
+        if out["bc"].ndim != 2 or out["bc"].shape[0] != n:
             raise ValueError(
-                f"function {self.fn_name} returned bc of shape {tuple(bc.shape)}, expected ({p}, d)"
+                f"function {self.fn_name} returned bc of shape {tuple(out['bc'].shape)}, expected ({n}, d)"
             )
-        extras = {k: torch.as_tensor(v) for k, v in out.items() if k not in ("fitness", "bc")}
-        return Evaluation(fitness=fitness.double(), bc=bc.double(), extras=extras, steps=0)
+        return out
 
-    def evaluate(
-        self,
-        offspring: Offspring,
-        noise: NoiseTable,
-        seed: int,
-        generation: int,
-        obs_norm: ObsNormalizer | None,
-    ) -> Evaluation:
-        return self(offspring.params(noise))
+    def evaluate(self, jobs: Jobs, work, obs_norm: ObsNormalizer | None) -> Evaluation:
+        parts = []
+        while (idx := work.take(self.chunk)).numel():
+            out = self(jobs.params(idx))
+            extras = {k: v for k, v in out.items() if k not in ("fitness", "bc")}
+            parts.append(
+                Evaluation(indices=idx, fitness=out["fitness"].double(), bc=out["bc"].double(), extras=extras)
+            )
+        if not parts:
+            return Evaluation(
+                indices=torch.zeros(0, dtype=torch.int64), fitness=torch.zeros(0), bc=torch.zeros(0, 2)
+            )
+        return assemble_local(parts)
 
-    def evaluate_center(
-        self, center: Tensor, seed: int, generation: int, episodes: int, obs_norm: ObsNormalizer | None
-    ) -> Evaluation:
-        return self(center[None])
+
+def assemble_local(parts: list[Evaluation]) -> Evaluation:
+    """Concatenate this process's parts (indices stay as claimed)."""
+    keys = parts[0].extras.keys()
+    return Evaluation(
+        indices=torch.cat([p.indices for p in parts]),
+        fitness=torch.cat([p.fitness for p in parts]),
+        bc=torch.cat([p.bc for p in parts]),
+        extras={k: torch.cat([p.extras[k] for p in parts]) for k in keys},
+    )

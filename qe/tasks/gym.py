@@ -1,4 +1,10 @@
-"""Gymnasium environments through TorchRL's ``GymEnv`` wrapper, with episode-end info read out."""
+"""Gymnasium environments as TorchRL envs: K copies stepped behind one TensorDict, or TorchRL's GymEnv.
+
+``make_gym_env`` (the trainer's default for the robots) is a TorchRL ``EnvBase`` of this project over K
+gymnasium envs: one TensorDict per step for all K, slots reset alone with their own seeds, finished slots
+left alone. ``make_torchrl_gym_env`` is TorchRL's own ``GymEnv`` wrapper, one episode at a time.
+Both read the episode's ``fitness``, ``bc`` (and other ``info_keys``) from the env's ``info``.
+"""
 
 from __future__ import annotations
 
@@ -7,25 +13,15 @@ from collections.abc import Sequence
 import gymnasium as gym
 import numpy as np
 import torch
-from torchrl.data import Categorical, Unbounded
-from torchrl.envs import GymEnv
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase, GymEnv
 from torchrl.envs.gym_like import default_info_dict_reader
 
 import envs  # noqa: F401  (registers the qe/* gymnasium ids)
 
 
-def make_gym_env(
-    num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
-) -> GymEnv:
-    """A TorchRL ``GymEnv`` for ``env_id`` whose step outputs carry the ``info_keys`` entries.
-
-    The gymnasium env must put those keys in ``info`` (at least at the episode's end). One episode at
-    a time: ``num_envs`` must be 1.
-    """
-    if num_envs != 1:
-        raise ValueError(
-            f"make_gym_env runs one env at a time; set the task's batch_size to 1, not {num_envs}"
-        )
+def _probe(env_id: str, info_keys: Sequence[str], kwargs: dict) -> tuple[dict, object]:
     probe = gym.make(env_id, **kwargs)
     _, info = probe.reset(seed=0)
     walls = getattr(probe.unwrapped, "walls_xy", None)
@@ -33,14 +29,120 @@ def make_gym_env(
     missing = [k for k in info_keys if k not in info]
     if missing:
         raise ValueError(f"env {env_id!r} does not report {missing} in its info (it reports {sorted(info)})")
-    spec = {}
-    for key in info_keys:
-        value = np.asarray(info[key])
-        if value.dtype == np.bool_:
-            spec[key] = Categorical(2, shape=value.shape, dtype=torch.bool)
-        else:
-            spec[key] = Unbounded(shape=value.shape, dtype=torch.float32)
+    return {k: np.asarray(info[k]) for k in info_keys}, walls
+
+
+def _spec(value: np.ndarray, batch: tuple[int, ...]):
+    if value.dtype == np.bool_:
+        return Categorical(2, shape=(*batch, *value.shape), dtype=torch.bool)
+    return Unbounded(shape=(*batch, *value.shape), dtype=torch.float32)
+
+
+class BatchedGymEnv(EnvBase):
+    """``num_envs`` gymnasium envs as one TorchRL env of batch size [num_envs].
+
+    ``reset`` resets the slots in ``_reset`` (all if absent), each with its ``episode_seed``; ``step``
+    steps the slots whose episode is still running and leaves finished ones as they ended.
+    """
+
+    def __init__(
+        self, num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
+    ) -> None:
+        super().__init__(batch_size=torch.Size([num_envs]))
+        example, walls = _probe(env_id, info_keys, kwargs)
+        self.envs = [gym.make(env_id, **kwargs) for _ in range(num_envs)]
+        self.info_keys = tuple(info_keys)
+        self.walls = None if walls is None else torch.as_tensor(walls, dtype=torch.float32)
+        n, space = num_envs, self.envs[0].observation_space
+        obs = Composite(observation=Unbounded(shape=(n, *space.shape)), shape=(n,))
+        for key, value in example.items():
+            obs[key] = _spec(value, (n,))
+        self.observation_spec = obs
+        act = self.envs[0].action_space
+        self.action_spec = Bounded(
+            low=torch.as_tensor(act.low).expand(n, *act.shape),
+            high=torch.as_tensor(act.high).expand(n, *act.shape),
+        )
+        self.reward_spec = Unbounded(shape=(n, 1))
+        flag = Categorical(2, shape=(n, 1), dtype=torch.bool)
+        self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=(n,))
+        self._obs = np.zeros((n, *space.shape), np.float32)
+        self._info = {k: np.zeros((n, *v.shape), v.dtype) for k, v in example.items()}
+        self._reward = np.zeros(n, np.float32)
+        self._terminated = np.zeros(n, bool)
+        self._truncated = np.ones(n, bool)  # a slot is idle (never stepped) until it is reset
+
+    def _record(self, i: int, obs, info: dict) -> None:
+        self._obs[i] = obs
+        for key in self.info_keys:
+            self._info[key][i] = info[key]
+
+    def _state(self, reward: bool) -> TensorDict:
+        done = self._terminated | self._truncated
+        out = {
+            "observation": torch.from_numpy(self._obs.copy()),
+            "done": torch.from_numpy(done)[:, None],
+            "terminated": torch.from_numpy(self._terminated.copy())[:, None],
+            "truncated": torch.from_numpy(self._truncated.copy())[:, None],
+        }
+        for key, value in self._info.items():
+            out[key] = torch.from_numpy(value.copy())
+        if reward:
+            out["reward"] = torch.from_numpy(self._reward.copy())[:, None]
+        return TensorDict(out, batch_size=self.batch_size)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        n = self.batch_size[0]
+        mask = np.ones(n, bool)
+        seeds = [None] * n
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict["_reset"].reshape(n).numpy()
+        if tensordict is not None and "episode_seed" in tensordict.keys():
+            seeds = tensordict["episode_seed"].reshape(n).tolist()
+        for i in np.flatnonzero(mask):
+            obs, info = self.envs[i].reset(seed=seeds[i])
+            self._record(i, obs, info)
+            self._terminated[i] = self._truncated[i] = False
+            self._reward[i] = 0.0
+        return self._state(reward=False)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        actions = tensordict["action"].numpy()
+        for i in np.flatnonzero(~(self._terminated | self._truncated)):
+            obs, reward, terminated, truncated, info = self.envs[i].step(actions[i])
+            self._record(i, obs, info)
+            self._reward[i], self._terminated[i], self._truncated[i] = reward, terminated, truncated
+        return self._state(reward=True)
+
+    def _set_seed(self, seed: int | None) -> None:
+        for i, env in enumerate(self.envs):
+            env.reset(seed=None if seed is None else seed + i)
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        for env in self.envs:
+            env.close()
+        super().close(raise_if_closed=raise_if_closed)
+
+
+def make_gym_env(
+    num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
+) -> BatchedGymEnv:
+    """``num_envs`` copies of a gymnasium env behind one TorchRL env (see ``BatchedGymEnv``)."""
+    return BatchedGymEnv(num_envs, env_id, info_keys, **kwargs)
+
+
+def make_torchrl_gym_env(
+    num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
+) -> GymEnv:
+    """TorchRL's ``GymEnv`` for ``env_id``, one episode at a time (``num_envs`` must be 1)."""
+    if num_envs != 1:
+        raise ValueError(
+            f"TorchRL's GymEnv runs one env at a time; set the task's batch_size to 1, not {num_envs}"
+        )
+    example, walls = _probe(env_id, info_keys, kwargs)
     env = GymEnv(env_id, **kwargs)
-    env.set_info_dict_reader(default_info_dict_reader(list(info_keys), spec=spec))
+    env.set_info_dict_reader(
+        default_info_dict_reader(list(info_keys), spec={k: _spec(v, ()) for k, v in example.items()})
+    )
     env.walls = None if walls is None else torch.as_tensor(walls, dtype=torch.float32)
     return env

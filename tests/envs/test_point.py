@@ -9,8 +9,9 @@ import envs  # noqa: F401
 from envs import PointEnv, PointWorld, Trap
 from qe.obs_norm import ObsNormalizer
 from qe.policy import MLPPolicy
-from qe.rollout import rollout
-from qe.tasks import EnvTask, make_gym_env
+from qe.rollout import stream_episodes
+from qe.tasks import EnvTask, Jobs, assemble, make_gym_env, make_torchrl_gym_env
+from qe.work import LocalWork
 
 
 def run(env, actions):
@@ -89,48 +90,46 @@ def test_world_rejects_a_speed_that_could_tunnel():
 )
 def test_gymnasium_env_through_torchrl_matches_the_batched_env(env_id, kwargs):
     keys = ["escaped"] if "trap" in kwargs else []
-    batched = EnvTask(
-        functools.partial(PointEnv, max_steps=100, **kwargs),
-        policy={"hidden": [16]},
-        max_steps=100,
+    info_keys = ["fitness", "bc", *keys]
+    policy = {"hidden": [16]}
+    batched = EnvTask(functools.partial(PointEnv, max_steps=100, **kwargs), policy, 100, 4, extra_keys=keys)
+    single = EnvTask(
+        functools.partial(make_torchrl_gym_env, env_id=env_id, info_keys=info_keys),
+        policy,
+        1000,
+        1,
         extra_keys=keys,
     )
-    single = EnvTask(
-        functools.partial(make_gym_env, env_id=env_id, info_keys=["fitness", "bc", *keys]),
-        policy={"hidden": [16]},
-        max_steps=1000,
-        batch_size=1,
-        extra_keys=keys,
+    ours = EnvTask(
+        functools.partial(make_gym_env, env_id=env_id, info_keys=info_keys), policy, 1000, 4, extra_keys=keys
     )
     params = torch.stack([batched.init_params(torch.Generator().manual_seed(i)) for i in range(6)]) * 3
-    seeds = torch.arange(6) * 7919
-    record = torch.tensor([True, False] * 3)
+    jobs = Jobs(6, lambda idx: params[idx], torch.arange(6) * 7919, torch.tensor([True, False] * 3))
     norm = ObsNormalizer(batched.obs_dim)
-    a, b = batched.run(params, seeds, record, norm), single.run(params, seeds, record, norm)
+
+    def run(task):
+        return assemble([task.evaluate(jobs, LocalWork(6), norm)], 6)
+
+    a, b, c = run(batched), run(single), run(ours)
     assert torch.allclose(a.fitness, b.fitness, atol=1e-4)
     assert torch.allclose(a.bc, b.bc, atol=1e-4)
+    assert torch.allclose(b.fitness, c.fitness, atol=1e-6) and torch.allclose(b.bc, c.bc, atol=1e-6)
     assert torch.equal(a.extras["episode_length"], b.extras["episode_length"])
-    assert a.obs_count == b.obs_count == 300
-    assert torch.allclose(a.obs_sum, b.obs_sum, atol=1e-3)
+    assert a.obs_totals()[2] == b.obs_totals()[2] == c.obs_totals()[2] == 300
+    assert torch.allclose(a.obs_totals()[0], b.obs_totals()[0], atol=1e-3)
     for key in keys:
-        assert torch.equal(a.extras[key], b.extras[key])
+        assert torch.equal(a.extras[key], b.extras[key]) and torch.equal(b.extras[key], c.extras[key])
 
 
-def test_rollout_records_only_chosen_episodes():
-    env = PointEnv(4, max_steps=10)
+def test_stream_records_only_chosen_episodes_and_refills_slots():
+    env = PointEnv(3, max_steps=10)
     pol = MLPPolicy(3, 2, hidden=(4,))
-    params = torch.zeros(4, pol.num_params)
-    out = rollout(
-        env,
-        pol,
-        params,
-        torch.arange(4),
-        torch.zeros(3),
-        torch.ones(3),
-        5.0,
-        torch.tensor([True, False, False, True]),
-        10,
-    )
-    assert out.obs_count == 20
+    record = torch.tensor([True, False, False, True, False, False, True])
+    jobs = Jobs(7, lambda idx: torch.zeros(idx.numel(), pol.num_params), torch.arange(7), record)
+    out = stream_episodes(env, pol, jobs, LocalWork(7), torch.zeros(3), torch.ones(3), 5.0, 10)
+    assert sorted(out.indices.tolist()) == list(range(7))  # 7 jobs through 3 slots
+    assert torch.equal(out.extras["episode_length"], torch.full((7,), 10))
+    total, _, count = assemble([out], 7).obs_totals()
+    assert count == 30 and sorted(out.obs_index.tolist()) == [0, 3, 6]
     t = np.arange(10) / 10
-    assert float(out.obs_sum[2]) == pytest.approx(2 * t.sum(), rel=1e-6)
+    assert float(total[2]) == pytest.approx(3 * t.sum(), rel=1e-6)

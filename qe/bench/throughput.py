@@ -1,0 +1,127 @@
+"""Training throughput against the physics: ``python -m qe.bench throughput``.
+
+In one run: (1) real training generations of ES on the Ant (1000-step episodes, falls not ending them,
+so the work is fixed; a population that keeps every worker's slots busy) with 1 and with 2 workers, as
+env-steps/s; (2) the bare ``env.step`` loop of the same Ant on as many cores, one process per core;
+(3) the non-rollout part of a generation at paper scale (P = 10,000, 82,193 parameters: noise offsets,
+episode seeds, scores, NSGA-II ranking, gradient, Adam, metrics) on one core; (4) peak RSS per worker and
+the bytes each rank sends per generation. Prints a table, then one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import resource
+import tempfile
+import time
+
+import numpy as np
+import torch
+from hydra import compose, initialize_config_module
+
+from envs.bullet import WalkerEnv
+from objectives import Fitness, VarianceEvolvability
+from qe.cli import train
+from qe.es import MirroredES
+from qe.noise import NoiseTable
+from qe.rankers import NSGA2Ranker
+from qe.seeding import RECORD_STREAM, episode_seeds, generator
+from qe.tasks import Evaluation
+from qe.trainer import population_metrics, score_matrix
+
+
+def _bare_rate(steps: int) -> float:
+    torch.set_num_threads(1)
+    env = WalkerEnv("ant", terminate_on_fall=False, max_steps=10**9)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, 8))
+    t0 = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    return steps / (time.perf_counter() - t0)
+
+
+def bare_rate(cores: int, steps: int) -> float:
+    """env.step rate summed over ``cores`` processes stepping at the same time."""
+    with mp.get_context("spawn").Pool(cores) as pool:
+        return float(sum(pool.map(_bare_rate, [steps] * cores)))
+
+
+def training_rate(workers: int, per_worker: int, generations: int, batch: int) -> dict:
+    overrides = [
+        "objective=es", "env=ant", f"workers={workers}", f"population={per_worker * workers}",
+        f"generations={generations}", "center_episodes=1", "progress=false", "output.histogram=false",
+        f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false",
+    ]  # fmt: skip
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    with tempfile.TemporaryDirectory() as run_dir:
+        trainer = train(cfg, run_dir)
+        rows = trainer.outputs.read_metrics()
+    steps = sum(r["env_steps"] - (rows[i - 1]["env_steps"] if i else 0) for i, r in enumerate(rows))
+    wall = rows[-1]["wall_s"]
+    rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {
+        "steps_per_s": steps / wall,
+        "bytes_per_gen": trainer.evaluator.bytes_sent * workers / max(len(rows), 1),
+        "peak_rss_mib": max(rss_self, rss_children if workers > 1 else 0.0),
+    }
+
+
+def paper_update_seconds(repeats: int = 3) -> dict:
+    """Non-rollout time of one paper-scale generation on one core (fitness and BC drawn at random)."""
+    torch.set_num_threads(1)
+    p, d = 10_000, 82_193
+    noise = NoiseTable(10_000_000, seed=42)
+    es = MirroredES(noise, p, 0.02)
+    center = torch.zeros(d)
+    opt = torch.optim.Adam([center], lr=0.01, weight_decay=0.005)
+    objectives = {"fitness": Fitness(), "evolvability": VarianceEvolvability()}
+    ranker = NSGA2Ranker()
+    best = float("inf")
+    for g in range(repeats):
+        fitness, bc = torch.randn(p, dtype=torch.float64), torch.randn(p, 2, dtype=torch.float64)
+        t0 = time.perf_counter()
+        off = es.ask(center, 0, g)
+        episode_seeds(0, g, torch.arange(p))
+        torch.rand(p, generator=generator(0, g, RECORD_STREAM))
+        ev = Evaluation(indices=torch.arange(p), fitness=fitness, bc=bc)
+        grad = es.gradient(off, ranker(score_matrix(objectives, ev)))
+        es.step(opt, center, grad)
+        population_metrics(ev)
+        best = min(best, time.perf_counter() - t0)
+    return {"update_s_paper": best, "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(prog="python -m qe.bench throughput")
+    parser.add_argument("--per-worker", type=int, default=16, help="offspring per worker per generation")
+    parser.add_argument("--batch", type=int, default=16, help="env slots per worker")
+    parser.add_argument("--generations", type=int, default=2)
+    parser.add_argument("--bare-steps", type=int, default=5000)
+    args = parser.parse_args(argv)
+    one = training_rate(1, args.per_worker, args.generations, args.batch)
+    two = training_rate(2, args.per_worker, args.generations, args.batch)
+    bare1, bare2 = bare_rate(1, args.bare_steps), bare_rate(2, args.bare_steps)
+    update = paper_update_seconds()
+    result = {
+        "train_1w_steps_per_s": round(one["steps_per_s"], 1),
+        "train_2w_steps_per_s": round(two["steps_per_s"], 1),
+        "bare_1core_steps_per_s": round(bare1, 1),
+        "bare_2core_steps_per_s": round(bare2, 1),
+        "ratio_1w": round(one["steps_per_s"] / bare1, 3),
+        "ratio_2w": round(two["steps_per_s"] / bare2, 3),
+        "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
+        "update_s_paper": round(update["update_s_paper"], 3),
+        "peak_rss_mib": round(max(one["peak_rss_mib"], two["peak_rss_mib"]), 1),
+        "update_rss_mib": round(update["rss_mib"], 1),
+        "bytes_per_gen": int(two["bytes_per_gen"]),
+        "bytes_per_gen_paper_estimate": int(two["bytes_per_gen"] / (2 * args.per_worker) * 10_000),
+    }
+    for key, value in result.items():
+        print(f"{key:30s} {value}")
+    print(json.dumps(result))
+    return result

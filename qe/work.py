@@ -1,0 +1,40 @@
+"""Where a worker's next offspring come from: a local counter, or c10d's store shared by all ranks.
+
+``take(n)`` hands out up to n not-yet-claimed job indices (fewer or none at the end), so a rank that
+finishes early takes more work and no rank waits while offspring remain.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+
+class LocalWork:
+    """All jobs to this process, in index order."""
+
+    def __init__(self, total: int) -> None:
+        self.total, self.next = int(total), 0
+
+    def take(self, n: int) -> Tensor:
+        start = self.next
+        self.next = min(self.total, start + max(int(n), 0))
+        return torch.arange(start, self.next)
+
+
+class StoreWork:
+    """Jobs claimed through an atomic counter ``key`` in a c10d store (``store.add`` is atomic)."""
+
+    def __init__(self, store, key: str, total: int) -> None:
+        self.store, self.key, self.total = store, key, int(total)
+        self.done = False
+
+    def take(self, n: int) -> Tensor:
+        if self.done or n <= 0:
+            return torch.arange(0)
+        end = int(self.store.add(self.key, int(n)))
+        start = end - int(n)
+        if start >= self.total:
+            self.done = True
+            return torch.arange(0)
+        return torch.arange(start, min(end, self.total))

@@ -1,0 +1,97 @@
+"""Real gloo process groups on loopback: the same run whatever the number of workers or the split."""
+
+import json
+import subprocess
+import sys
+from datetime import timedelta
+
+import torch
+from torch.distributed import TCPStore
+
+from qe.distributed import free_address
+from qe.work import LocalWork, StoreWork
+
+from .conftest import FAST, ROOT, run_cli
+
+TIMING = {"wall_s", "steps_per_s"}
+
+
+def outcome(run_dir):
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["center"]
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows], center
+
+
+def test_store_work_hands_out_every_job_once():
+    store = TCPStore("127.0.0.1", 0, 1, True, timeout=timedelta(seconds=30))
+    a, b = StoreWork(store, "g0", 23), StoreWork(store, "g0", 23)
+    got = []
+    while True:
+        x, y = a.take(3), b.take(5)
+        if not x.numel() and not y.numel():
+            break
+        got += x.tolist() + y.tolist()
+    assert sorted(got) == list(range(23))
+    local = LocalWork(5)
+    assert (
+        local.take(3).tolist() == [0, 1, 2] and local.take(3).tolist() == [3, 4] and not local.take(1).numel()
+    )
+
+
+def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
+    args = [*FAST, "objective=quality_evolvability", "population=100", "generations=4"]
+    for w in (1, 2):
+        out = run_cli(*args, f"workers={w}", f"hydra.run.dir={tmp_path / f'w{w}'}")
+        assert out.returncode == 0, out.stderr
+    (m1, c1), (m2, c2) = outcome(tmp_path / "w1"), outcome(tmp_path / "w2")
+    assert m1 == m2 and torch.equal(c1, c2)
+
+
+def test_split_of_uneven_robot_episodes_does_not_change_the_run(tmp_path):
+    # 12 Ant episodes of different lengths through 3 slots per worker: slots refill as robots fall.
+    args = [
+        *FAST,
+        "env=deceptive_ant",
+        "population=12",
+        "generations=2",
+        "center_episodes=2",
+        "env.task.batch_size=3",
+        "env.task.max_steps=150",
+        "env.task.obs_record_prob=0.5",
+    ]
+    for w in (1, 2):
+        out = run_cli(*args, f"workers={w}", f"hydra.run.dir={tmp_path / f'w{w}'}")
+        assert out.returncode == 0, out.stderr
+    (m1, c1), (m2, c2) = outcome(tmp_path / "w1"), outcome(tmp_path / "w2")
+    assert m1 == m2 and torch.equal(c1, c2)
+    lengths = [
+        int(x)
+        for x in __import__("numpy").load(tmp_path / "w1" / "population" / "gen_00001.npz")["episode_length"]
+    ]
+    assert len(set(lengths)) > 1  # the episodes really were uneven
+
+
+def test_torchrun_launch_matches_a_single_process(tmp_path):
+    args = [*FAST, "population=64", "generations=3"]
+    single = run_cli(*args, "workers=1", f"hydra.run.dir={tmp_path / 'single'}")
+    assert single.returncode == 0, single.stderr
+    port = free_address().rsplit(":", 1)[1]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node=2",
+        f"--master_port={port}",
+        str(ROOT / "train.py"),
+        *args,
+        f"hydra.run.dir={tmp_path / 'torchrun'}",
+    ]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr
+    (m1, c1), (m2, c2) = outcome(tmp_path / "single"), outcome(tmp_path / "torchrun")
+    assert m1 == m2 and torch.equal(c1, c2)
+
+
+def test_more_workers_than_offspring_is_a_config_error(tmp_path):
+    out = run_cli(*FAST, "population=4", "workers=6", f"hydra.run.dir={tmp_path / 'x'}")
+    assert out.returncode == 2 and "workers=6 is more than the population of 4" in out.stderr
