@@ -68,17 +68,13 @@ class MirroredES:
             noise_index = torch.arange(n_noise)
         return Offspring(center.detach().clone(), self.sigma, offsets, signs, noise_index)
 
-    def gradient(self, offspring: Offspring, utilities: Tensor, chunk: int = 1024) -> Tensor:
-        """g = (1/(P σ)) Σ_i u_i s_i ε_i, accumulated over noise vectors in chunks."""
+    def gradient(self, offspring: Offspring, utilities: Tensor) -> Tensor:
+        """g = (1/(P σ)) Σ_i u_i s_i ε_i: mirrored pairs are folded into one weight per noise vector."""
         if utilities.shape != (offspring.size,):
             raise ValueError(f"expected {offspring.size} utilities, got shape {tuple(utilities.shape)}")
-        dim = offspring.center.shape[0]
         weights = torch.zeros(offspring.offsets.shape[0], dtype=torch.float64)
         weights.index_add_(0, offspring.noise_index, utilities.double() * offspring.signs.double())
-        grad = torch.zeros(dim, dtype=torch.float64)
-        for start in range(0, weights.shape[0], chunk):
-            eps = self.noise.get(offspring.offsets[start : start + chunk], dim)
-            grad += weights[start : start + chunk].float() @ eps
+        grad = self.noise.weighted_sum(offspring.offsets, weights, offspring.center.shape[0])
         return (grad / (offspring.size * self.sigma)).to(offspring.center.dtype)
 
     @staticmethod

@@ -28,31 +28,35 @@ class Evaluator:
         self.task, self.noise, self.context = task, noise, context
         self.bytes_sent = 0
 
-    def offspring(
-        self, offspring: Offspring, seed: int, generation: int, obs_norm: ObsNormalizer | None
-    ) -> Evaluation:
-        p = offspring.size
+    def generation(
+        self,
+        offspring: Offspring,
+        seed: int,
+        generation: int,
+        center_episodes: int,
+        obs_norm: ObsNormalizer | None,
+    ) -> tuple[Evaluation, Evaluation]:
+        """The offspring's episodes and ``center_episodes`` noiseless ones of μ, in one stream of jobs so that
+        the centre's episodes fill env slots beside the offspring's instead of running alone at the end."""
+        p, c = offspring.size, int(center_episodes)
         prob = getattr(self.task, "obs_record_prob", 0.0)
         record = torch.rand(p, generator=generator(seed, generation, RECORD_STREAM)) < prob
-        jobs = Jobs(
-            p,
-            lambda idx: offspring.params(self.noise, idx),
-            episode_seeds(seed, generation, torch.arange(p)),
-            record,
-        )
-        return self.run(jobs, f"g{generation}/offspring", obs_norm)
+        seeds = torch.cat(
+            [episode_seeds(seed, generation, torch.arange(p)),
+             episode_seeds(seed, generation, torch.arange(c), stream=CENTER_STREAM)]
+        )  # fmt: skip
+        center = offspring.center
 
-    def center(
-        self, center: Tensor, seed: int, generation: int, episodes: int, obs_norm: ObsNormalizer | None
-    ) -> Evaluation:
-        seeds = episode_seeds(seed, generation, torch.arange(episodes), stream=CENTER_STREAM)
-        jobs = Jobs(
-            episodes,
-            lambda idx: center.expand(idx.numel(), -1),
-            seeds,
-            torch.zeros(episodes, dtype=torch.bool),
-        )
-        return self.run(jobs, f"g{generation}/center", obs_norm)
+        def params(idx: Tensor) -> Tensor:
+            rows = center.expand(idx.numel(), -1).clone()
+            own = idx < p
+            if own.any():
+                rows[own] = offspring.params(self.noise, idx[own])
+            return rows
+
+        jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
+        ev = self.run(jobs, f"g{generation}", obs_norm)
+        return ev.select(slice(0, p)), ev.select(slice(p, p + c))
 
     def run(self, jobs: Jobs, key: str, obs_norm: ObsNormalizer | None) -> Evaluation:
         ctx = self.context

@@ -33,6 +33,13 @@ class NoiseTable:
         return torch.randint(0, self.size - dim + 1, (count,), generator=generator, dtype=torch.int64)
 
     def get(self, offsets: Tensor, dim: int) -> Tensor:
-        """The noise vectors (len(offsets), dim) starting at ``offsets``."""
-        idx = offsets.reshape(-1, 1) + torch.arange(dim)
-        return self.table[idx]
+        """The noise vectors (len(offsets), dim) starting at ``offsets`` (a copy of those rows only)."""
+        return self.table.unfold(0, dim, 1)[offsets.reshape(-1)]
+
+    def weighted_sum(self, offsets: Tensor, weights: Tensor, dim: int) -> Tensor:
+        """Σ_j w_j ε_j over the noise vectors at ``offsets``, reading each slice in place (no copies)."""
+        out = torch.zeros(dim, dtype=torch.float32)
+        for o, w in zip(offsets.tolist(), weights.tolist(), strict=True):
+            if w:
+                out.add_(self.table[o : o + dim], alpha=w)
+        return out

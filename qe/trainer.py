@@ -111,11 +111,12 @@ class Trainer:
         """One generation; returns its metrics row."""
         g, t0 = self.generation, time.perf_counter()
         offspring = self.es.ask(self.center, self.seed, g)
-        ev = self.evaluator.offspring(offspring, self.seed, g, self.obs_norm)
+        ev, center_ev = self.evaluator.generation(
+            offspring, self.seed, g, self.center_episodes, self.obs_norm
+        )
         scores = score_matrix(self.objectives, ev)
         utilities = self.ranker(scores)
         grad = self.es.gradient(offspring, utilities)
-        center_ev = self.evaluator.center(offspring.center, self.seed, g, self.center_episodes, self.obs_norm)
         self.es.step(self.optimizer, self.center, grad)
         totals = ev.obs_totals()
         if self.obs_norm is not None and totals is not None:

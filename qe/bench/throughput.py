@@ -49,10 +49,12 @@ def bare_rate(cores: int, steps: int) -> float:
         return float(sum(pool.map(_bare_rate, [steps] * cores)))
 
 
-def training_rate(workers: int, per_worker: int, generations: int, batch: int) -> dict:
+def training_rate(workers: int, generations: int, batch: int) -> dict:
+    """A population plus 2 centre episodes that fill every worker's ``batch`` slots exactly once."""
+    torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
     overrides = [
-        "objective=es", "env=ant", f"workers={workers}", f"population={per_worker * workers}",
-        f"generations={generations}", "center_episodes=1", "progress=false", "output.histogram=false",
+        "objective=es", "env=ant", f"workers={workers}", f"population={batch * workers - 2}",
+        f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
         f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false",
     ]  # fmt: skip
     with initialize_config_module("conf", version_base="1.3"):
@@ -69,6 +71,12 @@ def training_rate(workers: int, per_worker: int, generations: int, batch: int) -
         "bytes_per_gen": trainer.evaluator.bytes_sent * workers / max(len(rows), 1),
         "peak_rss_mib": max(rss_self, rss_children if workers > 1 else 0.0),
     }
+
+
+def paper_update(repeats: int = 3) -> dict:
+    """``paper_update_seconds`` in a fresh process, so that its peak RSS is its own."""
+    with mp.get_context("spawn").Pool(1) as pool:
+        return pool.apply(paper_update_seconds, (repeats,))
 
 
 def paper_update_seconds(repeats: int = 3) -> dict:
@@ -98,15 +106,16 @@ def paper_update_seconds(repeats: int = 3) -> dict:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(prog="python -m qe.bench throughput")
-    parser.add_argument("--per-worker", type=int, default=16, help="offspring per worker per generation")
-    parser.add_argument("--batch", type=int, default=16, help="env slots per worker")
+    parser.add_argument(
+        "--batch", type=int, default=16, help="env slots per worker (and episodes per worker)"
+    )
     parser.add_argument("--generations", type=int, default=2)
     parser.add_argument("--bare-steps", type=int, default=5000)
     args = parser.parse_args(argv)
-    one = training_rate(1, args.per_worker, args.generations, args.batch)
-    two = training_rate(2, args.per_worker, args.generations, args.batch)
+    one = training_rate(1, args.generations, args.batch)
+    two = training_rate(2, args.generations, args.batch)
     bare1, bare2 = bare_rate(1, args.bare_steps), bare_rate(2, args.bare_steps)
-    update = paper_update_seconds()
+    update = paper_update()
     result = {
         "train_1w_steps_per_s": round(one["steps_per_s"], 1),
         "train_2w_steps_per_s": round(two["steps_per_s"], 1),
@@ -119,7 +128,7 @@ def main(argv: list[str] | None = None) -> dict:
         "peak_rss_mib": round(max(one["peak_rss_mib"], two["peak_rss_mib"]), 1),
         "update_rss_mib": round(update["rss_mib"], 1),
         "bytes_per_gen": int(two["bytes_per_gen"]),
-        "bytes_per_gen_paper_estimate": int(two["bytes_per_gen"] / (2 * args.per_worker) * 10_000),
+        "bytes_per_gen_paper_estimate": int(two["bytes_per_gen"] / (2 * args.batch) * 10_000),
     }
     for key, value in result.items():
         print(f"{key:30s} {value}")

@@ -39,6 +39,24 @@ class Evaluation:
     obs_sumsq: Tensor | None = None
     obs_count: Tensor | None = None
 
+    def select(self, rows: slice) -> Evaluation:
+        """The jobs in ``rows`` of an assembled evaluation, renumbered from 0."""
+        start = rows.start or 0
+        extras = {k: v[rows] for k, v in self.extras.items()}
+        lengths = extras.get("episode_length")
+        keep = None if self.obs_index is None else (self.obs_index >= start) & (self.obs_index < rows.stop)
+        return Evaluation(
+            indices=self.indices[rows] - start,
+            fitness=self.fitness[rows],
+            bc=self.bc[rows],
+            extras=extras,
+            steps=int(lengths.sum()) if lengths is not None else 0,
+            obs_index=None if keep is None else self.obs_index[keep] - start,
+            obs_sum=None if keep is None else self.obs_sum[keep],
+            obs_sumsq=None if keep is None else self.obs_sumsq[keep],
+            obs_count=None if keep is None else self.obs_count[keep],
+        )
+
     def obs_totals(self) -> tuple[Tensor, Tensor, float] | None:
         """(Σ obs, Σ obs², count) over the recorded episodes, summed in job order."""
         if self.obs_index is None or self.obs_index.numel() == 0:
