@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from objectives import Objective
 
@@ -67,7 +67,3 @@ def build(cfg: DictConfig) -> RunParts:
     task = instantiate(cfg.env.task)
     make_optimizer = instantiate(cfg.optimizer)
     return RunParts(task, objectives, ranker, es, make_optimizer)
-
-
-def to_container(cfg: DictConfig) -> dict:
-    return OmegaConf.to_container(cfg, resolve=True)

@@ -31,11 +31,6 @@ class DistContext:
         dist.all_gather_object(out, obj)
         return out
 
-    def broadcast(self, obj):
-        box = [obj]
-        dist.broadcast_object_list(box, src=0)
-        return box[0]
-
     def barrier(self) -> None:
         dist.barrier()
 

@@ -15,8 +15,8 @@ from tensordict import TensorDict
 from torch import Tensor
 from torchrl.envs import EnvBase
 
+from .evaluation import Evaluation, Jobs
 from .policy import MLPPolicy
-from .tasks.base import Evaluation, Jobs
 
 RESULT_KEYS = ("fitness", "bc")
 
@@ -120,19 +120,22 @@ def stream_episodes(
         reset = reset_slots(env, mask, seeds, nxt)
         td = _merge_reset(nxt, reset, mask) if k > 1 else reset
     lengths = torch.cat(out["length"])
+    no_obs = torch.zeros(0, policy.obs_dim, dtype=torch.float64)
     return Evaluation(
         indices=torch.cat(out["index"]),
         fitness=torch.cat(out["fitness"]).double(),
         bc=torch.cat(out["bc"]).double(),
         extras={**{key: torch.cat(out[key]) for key in extra_keys}, "episode_length": lengths},
         steps=int(lengths.sum()),
-        obs_index=torch.cat(rec["index"]) if rec["index"] else torch.zeros(0, dtype=torch.int64),
-        obs_sum=torch.cat(rec["sum"]) if rec["sum"] else torch.zeros(0, policy.obs_dim, dtype=torch.float64),
-        obs_sumsq=torch.cat(rec["sumsq"])
-        if rec["sumsq"]
-        else torch.zeros(0, policy.obs_dim, dtype=torch.float64),
-        obs_count=torch.cat(rec["count"]) if rec["count"] else torch.zeros(0, dtype=torch.float64),
+        obs_index=_cat(rec["index"], torch.zeros(0, dtype=torch.int64)),
+        obs_sum=_cat(rec["sum"], no_obs),
+        obs_sumsq=_cat(rec["sumsq"], no_obs),
+        obs_count=_cat(rec["count"], torch.zeros(0, dtype=torch.float64)),
     )
+
+
+def _cat(parts: list[Tensor], empty: Tensor) -> Tensor:
+    return torch.cat(parts) if parts else empty
 
 
 def _merge_reset(nxt: TensorDict, reset: TensorDict, mask: Tensor) -> TensorDict:

@@ -63,3 +63,16 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
     ):
         assert r[key] > 0
     assert r["ratio_env"] == round(r["env_steps_per_s"] / r["bare_steps_per_s"], 3)
+
+
+def test_throughput_benchmark_reports_every_figure(capsys):
+    from qe.bench.throughput import main as bench_throughput
+
+    results = bench_throughput(["--batch", "4", "--generations", "1", "--bare-steps", "200"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert json.loads(lines[-1]) == results
+    for key in ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen"):
+        assert results[key] > 0
+    assert results["ratio_1w"] == round(
+        results["train_1w_steps_per_s"] / results["bare_1core_steps_per_s"], 3
+    )

@@ -1,6 +1,8 @@
 """Tasks: what the ES optimises. Environment tasks roll out MLP policies; function tasks call a function."""
 
-from .base import Evaluation, Jobs, Task, assemble
+from qe.evaluation import Evaluation, Jobs, assemble
+
+from .base import Task
 from .env import EnvTask
 from .function import FunctionTask, import_callable
 from .gym import BatchedGymEnv, make_gym_env, make_torchrl_gym_env

@@ -1,0 +1,93 @@
+"""What flows between the trainer and a task: jobs (parameter vectors with their episode seeds) and
+their evaluations, plus assembling the parts that ranks or batches return into one, in job order."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import torch
+from torch import Tensor
+
+
+@dataclass
+class Jobs:
+    """``total`` parameter vectors to evaluate: ``params(indices)`` materialises rows on demand; job i's
+    episode is seeded with ``seeds[i]`` and records its observations if ``record[i]``."""
+
+    total: int
+    params: Callable[[Tensor], Tensor]
+    seeds: Tensor
+    record: Tensor
+
+
+@dataclass
+class Evaluation:
+    """Results for the jobs ``indices``: fitness (n,), BC (n, d), per-job extras, env steps, and the
+    observation sums of the recorded episodes among them (``obs_index`` (r,), ``obs_sum``/``obs_sumsq``
+    (r, o), ``obs_count`` (r,)), kept per episode so that every split of the work sums them alike."""
+
+    indices: Tensor
+    fitness: Tensor
+    bc: Tensor
+    extras: dict[str, Tensor] = field(default_factory=dict)
+    steps: int = 0
+    obs_index: Tensor | None = None
+    obs_sum: Tensor | None = None
+    obs_sumsq: Tensor | None = None
+    obs_count: Tensor | None = None
+
+    def select(self, rows: slice) -> Evaluation:
+        """The jobs in ``rows`` of an assembled evaluation, renumbered from 0."""
+        start = rows.start or 0
+        extras = {k: v[rows] for k, v in self.extras.items()}
+        lengths = extras.get("episode_length")
+        keep = None if self.obs_index is None else (self.obs_index >= start) & (self.obs_index < rows.stop)
+        return Evaluation(
+            indices=self.indices[rows] - start,
+            fitness=self.fitness[rows],
+            bc=self.bc[rows],
+            extras=extras,
+            steps=int(lengths.sum()) if lengths is not None else 0,
+            obs_index=None if keep is None else self.obs_index[keep] - start,
+            obs_sum=None if keep is None else self.obs_sum[keep],
+            obs_sumsq=None if keep is None else self.obs_sumsq[keep],
+            obs_count=None if keep is None else self.obs_count[keep],
+        )
+
+    def obs_totals(self) -> tuple[Tensor, Tensor, float] | None:
+        """(Σ obs, Σ obs², count) over the recorded episodes, summed in job order."""
+        if self.obs_index is None or self.obs_index.numel() == 0:
+            return None
+        order = torch.argsort(self.obs_index)
+        total, total_sq = torch.zeros_like(self.obs_sum[0]), torch.zeros_like(self.obs_sumsq[0])
+        for i in order.tolist():
+            total += self.obs_sum[i]
+            total_sq += self.obs_sumsq[i]
+        return total, total_sq, float(self.obs_count.sum())
+
+
+def assemble(parts: list[Evaluation], total: int) -> Evaluation:
+    """One Evaluation over jobs 0..total−1 from the parts that ranks (or batches) produced."""
+    parts = [p for p in parts if p.indices.numel()]
+    indices = torch.cat([p.indices for p in parts])
+    if indices.numel() != total or not torch.equal(torch.sort(indices).values, torch.arange(total)):
+        raise RuntimeError(f"evaluations cover {indices.numel()} jobs, expected each of 0..{total - 1} once")
+    order = torch.argsort(indices)
+
+    def cat(xs: list[Tensor]) -> Tensor:
+        return torch.cat(xs)[order]
+
+    keys = parts[0].extras.keys()
+    obs = [p for p in parts if p.obs_index is not None and p.obs_index.numel()]
+    return Evaluation(
+        indices=torch.arange(total),
+        fitness=cat([p.fitness for p in parts]),
+        bc=cat([p.bc for p in parts]),
+        extras={k: cat([p.extras[k] for p in parts]) for k in keys},
+        steps=sum(p.steps for p in parts),
+        obs_index=torch.cat([p.obs_index for p in obs]) if obs else None,
+        obs_sum=torch.cat([p.obs_sum for p in obs]) if obs else None,
+        obs_sumsq=torch.cat([p.obs_sumsq for p in obs]) if obs else None,
+        obs_count=torch.cat([p.obs_count for p in obs]) if obs else None,
+    )
