@@ -41,7 +41,7 @@ class Trap:
 
     opening_x: float = 1.0
     depth: float = 3.0
-    half_width: float = 2.5
+    half_width: float = 3.5
     thickness: float = 0.2
 
     @property

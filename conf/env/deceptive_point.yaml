@@ -14,7 +14,7 @@ task:
       _target_: envs.Trap
       opening_x: 1.0      # side walls run from x = opening_x ...
       depth: 3.0          # ... to the front wall at x = opening_x + depth
-      half_width: 2.5     # side walls at y = ±half_width
+      half_width: 3.5     # side walls at y = ±half_width
       thickness: 0.2
   max_steps: ${.make_env.max_steps}
   batch_size: 500         # robots stepped together per worker (one batched env, one batched matmul per layer)

@@ -41,7 +41,7 @@ def test_frozen_after_the_episode_ends():
 def test_trap_wall_stops_a_robot_driven_into_it_and_walls_slide():
     trap = Trap()
     env = PointEnv(3, max_steps=100, trap=trap, compliance=0.0)
-    td = run(env, [torch.tensor([[1.0, 0.0], [1.0, 0.3], [0.0, 1.0]])] * 100)
+    td = run(env, [torch.tensor([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])] * 100)
     face = trap.front_x - trap.thickness / 2
     assert float(td["bc"][0, 0]) == pytest.approx(face)
     assert float(td["bc"][1, 0]) == pytest.approx(face)  # slid along the front wall ...
@@ -59,8 +59,8 @@ def test_compliant_wall_grades_how_hard_a_pinned_robot_pushes():
 
 def test_escape_by_a_detour():
     trap = Trap()
-    up = [torch.tensor([[0.0, 1.0]])] * 30
-    forward = [torch.tensor([[1.0, 0.0]])] * 70
+    up = [torch.tensor([[0.0, 1.0]])] * 40
+    forward = [torch.tensor([[1.0, 0.0]])] * 60
     td = run(PointEnv(1, max_steps=100, trap=trap), up + forward)
     assert bool(td["escaped"][0]) and float(td["fitness"][0]) > trap.escape_x
 
