@@ -5,7 +5,8 @@ so the work is fixed; a population that keeps every worker's slots busy) with 1 
 env-steps/s; (2) the bare ``env.step`` loop of the same Ant on as many cores, one process per core;
 (3) the non-rollout part of a generation at paper scale (P = 10,000, 82,193 parameters: noise offsets,
 episode seeds, scores, NSGA-II ranking, gradient, Adam, metrics) on one core; (4) peak RSS per worker and
-the bytes each rank sends per generation. Prints a table, then one JSON line.
+the bytes all ranks send per generation, for the Ant runs and for one P = 10,000 point-robot generation.
+Prints a table, then one JSON line.
 """
 
 from __future__ import annotations
@@ -73,6 +74,18 @@ def training_rate(workers: int, generations: int, batch: int) -> dict:
     }
 
 
+def paper_population_bytes(workers: int = 2, population: int = 10_000) -> float:
+    """Bytes all ranks send in one P = 10,000 generation (deceptive point robot: 2-D BC, escaped)."""
+    overrides = [
+        "objective=quality_evolvability", "env=deceptive_point", f"workers={workers}",
+        f"population={population}", "generations=1", "progress=false", "output.histogram=false",
+    ]  # fmt: skip
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    with tempfile.TemporaryDirectory() as run_dir:
+        return train(cfg, run_dir).evaluator.bytes_sent * workers
+
+
 def paper_update(repeats: int = 3) -> dict:
     """``paper_update_seconds`` in a fresh process, so that its peak RSS is its own."""
     with mp.get_context("spawn").Pool(1) as pool:
@@ -116,6 +129,7 @@ def main(argv: list[str] | None = None) -> dict:
     two = training_rate(2, args.generations, args.batch)
     bare1, bare2 = bare_rate(1, args.bare_steps), bare_rate(2, args.bare_steps)
     update = paper_update()
+    paper_bytes = paper_population_bytes()
     result = {
         "train_1w_steps_per_s": round(one["steps_per_s"], 1),
         "train_2w_steps_per_s": round(two["steps_per_s"], 1),
@@ -128,7 +142,7 @@ def main(argv: list[str] | None = None) -> dict:
         "peak_rss_mib": round(max(one["peak_rss_mib"], two["peak_rss_mib"]), 1),
         "update_rss_mib": round(update["rss_mib"], 1),
         "bytes_per_gen": int(two["bytes_per_gen"]),
-        "bytes_per_gen_paper_estimate": int(two["bytes_per_gen"] / (2 * args.batch) * 10_000),
+        "bytes_per_gen_p10000": int(paper_bytes),
     }
     for key, value in result.items():
         print(f"{key:30s} {value}")
