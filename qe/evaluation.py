@@ -67,27 +67,45 @@ class Evaluation:
         return total, total_sq, float(self.obs_count.sum())
 
 
-def assemble(parts: list[Evaluation], total: int) -> Evaluation:
-    """One Evaluation over jobs 0..total−1 from the parts that ranks (or batches) produced."""
+EMPTY = Evaluation(indices=torch.zeros(0, dtype=torch.int64), fitness=torch.zeros(0), bc=torch.zeros(0, 2))
+
+
+def concat(parts: list[Evaluation]) -> Evaluation:
+    """The parts one after another, indices as they are (empty parts dropped)."""
     parts = [p for p in parts if p.indices.numel()]
-    indices = torch.cat([p.indices for p in parts])
-    if indices.numel() != total or not torch.equal(torch.sort(indices).values, torch.arange(total)):
-        raise RuntimeError(f"evaluations cover {indices.numel()} jobs, expected each of 0..{total - 1} once")
-    order = torch.argsort(indices)
-
-    def cat(xs: list[Tensor]) -> Tensor:
-        return torch.cat(xs)[order]
-
-    keys = parts[0].extras.keys()
+    if not parts:
+        return EMPTY
     obs = [p for p in parts if p.obs_index is not None and p.obs_index.numel()]
+    cat = torch.cat
     return Evaluation(
-        indices=torch.arange(total),
+        indices=cat([p.indices for p in parts]),
         fitness=cat([p.fitness for p in parts]),
         bc=cat([p.bc for p in parts]),
-        extras={k: cat([p.extras[k] for p in parts]) for k in keys},
+        extras={k: cat([p.extras[k] for p in parts]) for k in parts[0].extras},
         steps=sum(p.steps for p in parts),
-        obs_index=torch.cat([p.obs_index for p in obs]) if obs else None,
-        obs_sum=torch.cat([p.obs_sum for p in obs]) if obs else None,
-        obs_sumsq=torch.cat([p.obs_sumsq for p in obs]) if obs else None,
-        obs_count=torch.cat([p.obs_count for p in obs]) if obs else None,
+        obs_index=cat([p.obs_index for p in obs]) if obs else None,
+        obs_sum=cat([p.obs_sum for p in obs]) if obs else None,
+        obs_sumsq=cat([p.obs_sumsq for p in obs]) if obs else None,
+        obs_count=cat([p.obs_count for p in obs]) if obs else None,
+    )
+
+
+def assemble(parts: list[Evaluation], total: int) -> Evaluation:
+    """One Evaluation over jobs 0..total−1, in job order, from the parts that ranks (or batches) produced."""
+    ev = concat(parts)
+    if ev.indices.numel() != total or not torch.equal(torch.sort(ev.indices).values, torch.arange(total)):
+        raise RuntimeError(
+            f"evaluations cover {ev.indices.numel()} jobs, expected each of 0..{total - 1} once"
+        )
+    order = torch.argsort(ev.indices)
+    return Evaluation(
+        indices=torch.arange(total),
+        fitness=ev.fitness[order],
+        bc=ev.bc[order],
+        extras={k: v[order] for k, v in ev.extras.items()},
+        steps=ev.steps,
+        obs_index=ev.obs_index,
+        obs_sum=ev.obs_sum,
+        obs_sumsq=ev.obs_sumsq,
+        obs_count=ev.obs_count,
     )

@@ -15,7 +15,7 @@ from tensordict import TensorDict
 from torch import Tensor
 from torchrl.envs import EnvBase
 
-from .evaluation import Evaluation, Jobs
+from .evaluation import EMPTY, Evaluation, Jobs
 from .policy import MLPPolicy
 
 RESULT_KEYS = ("fitness", "bc")
@@ -75,7 +75,7 @@ def stream_episodes(
 
     slots = fill(torch.arange(k))
     if slots.numel() == 0:
-        return _empty(policy)
+        return EMPTY
     seeds = torch.zeros(k, dtype=torch.int64)
     seeds[slots] = jobs.seeds[slot_job[slots]]
     mask = torch.zeros(k, dtype=torch.bool)
@@ -143,18 +143,3 @@ def _merge_reset(nxt: TensorDict, reset: TensorDict, mask: Tensor) -> TensorDict
     merged = nxt.clone(False)
     merged["observation"] = torch.where(mask[:, None], reset["observation"], nxt["observation"])
     return merged
-
-
-def _empty(policy: MLPPolicy) -> Evaluation:
-    none = torch.zeros(0, dtype=torch.int64)
-    return Evaluation(
-        indices=none,
-        fitness=torch.zeros(0, dtype=torch.float64),
-        bc=torch.zeros(0, 2, dtype=torch.float64),
-        extras={},
-        steps=0,
-        obs_index=none,
-        obs_sum=torch.zeros(0, policy.obs_dim, dtype=torch.float64),
-        obs_sumsq=torch.zeros(0, policy.obs_dim, dtype=torch.float64),
-        obs_count=torch.zeros(0, dtype=torch.float64),
-    )

@@ -8,9 +8,10 @@ from collections.abc import Callable
 import torch
 from torch import Tensor
 
+from qe.evaluation import Evaluation, Jobs, concat
 from qe.obs_norm import ObsNormalizer
 
-from .base import Evaluation, Jobs, Task
+from .base import Task
 
 
 def import_callable(path: str) -> Callable:
@@ -76,19 +77,4 @@ class FunctionTask(Task):
             parts.append(
                 Evaluation(indices=idx, fitness=out["fitness"].double(), bc=out["bc"].double(), extras=extras)
             )
-        if not parts:
-            return Evaluation(
-                indices=torch.zeros(0, dtype=torch.int64), fitness=torch.zeros(0), bc=torch.zeros(0, 2)
-            )
-        return assemble_local(parts)
-
-
-def assemble_local(parts: list[Evaluation]) -> Evaluation:
-    """Concatenate this process's parts (indices stay as claimed)."""
-    keys = parts[0].extras.keys()
-    return Evaluation(
-        indices=torch.cat([p.indices for p in parts]),
-        fitness=torch.cat([p.fitness for p in parts]),
-        bc=torch.cat([p.bc for p in parts]),
-        extras={k: torch.cat([p.extras[k] for p in parts]) for k in keys},
-    )
+        return concat(parts)
