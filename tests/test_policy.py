@@ -25,7 +25,11 @@ def test_batched_forward_equals_torch_modules():
             torch.nn.Tanh(),
             torch.nn.Linear(8, 3),
         )
-        torch.nn.utils.vector_to_parameters(params[k], net.parameters())
+        linears = [m for m in net if isinstance(m, torch.nn.Linear)]
+        with torch.no_grad():
+            for lin, (w_off, n_in, n_out, b_off) in zip(linears, pol.layers, strict=True):
+                lin.weight.copy_(params[k, w_off:b_off].reshape(n_in, n_out).T)  # stored in × out
+                lin.bias.copy_(params[k, b_off : b_off + n_out])
         assert torch.allclose(out[k], net(obs[k]), atol=1e-6)
 
 

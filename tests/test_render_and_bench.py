@@ -68,7 +68,7 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
 def test_throughput_benchmark_reports_every_figure(capsys):
     from qe.bench.throughput import main as bench_throughput
 
-    results = bench_throughput(["--batch", "4", "--generations", "1", "--bare-steps", "200"])
+    results = bench_throughput(["--batch", "4", "--generations", "1"])
     lines = capsys.readouterr().out.strip().splitlines()
     assert json.loads(lines[-1]) == results
     for key in ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen"):

@@ -1,13 +1,13 @@
-"""``python -m qe.bench <name>``: run one benchmark (``env`` or ``throughput``)."""
+"""``python -m qe.bench <name>``: run one benchmark (``env``, ``policy`` or ``throughput``)."""
 
 from __future__ import annotations
 
 import argparse
 
 from . import env as env_bench
-from . import throughput
+from . import policy, throughput
 
-BENCHES = {"env": env_bench.main, "throughput": throughput.main}
+BENCHES = {"env": env_bench.main, "policy": policy.main, "throughput": throughput.main}
 
 
 def main() -> None:

@@ -2,7 +2,9 @@
 
 In one run: (1) real training generations of ES on the Ant (1000-step episodes, falls not ending them,
 so the work is fixed; a population that keeps every worker's slots busy) with 1 and with 2 workers, as
-env-steps/s; (2) the bare ``env.step`` loop of the same Ant on as many cores, one process per core;
+env-steps/s; (2) the bare ``env.step`` loop of the same Ant on as many cores, one process per core,
+replaying the very episodes of the 1-worker run (same reset seeds and actions, so the same physics; the
+physics' cost depends on the actions), and for reference uniform random actions on one core;
 (3) the non-rollout part of a generation at paper scale (P = 10,000, 82,193 parameters: noise offsets,
 episode seeds, scores, NSGA-II ranking, gradient, Adam, metrics) on one core; (4) peak RSS per worker and
 the bytes all ranks send per generation, for the Ant runs and for one P = 10,000 point-robot generation.
@@ -30,33 +32,68 @@ from qe.noise import NoiseTable
 from qe.rankers import NSGA2Ranker
 from qe.seeding import RECORD_STREAM, episode_seeds, generator
 from qe.tasks import Evaluation
+from qe.tasks.gym import BatchedGymEnv
 from qe.trainer import population_metrics, score_matrix
 
 
-def _bare_rate(steps: int) -> float:
+class RecordingGymEnv(BatchedGymEnv):
+    """``BatchedGymEnv`` that keeps every episode's reset seed and actions (``RECORDED``), for replay."""
+
+    def _reset(self, tensordict=None, **kwargs):
+        n = self.batch_size[0]
+        mask = tensordict["_reset"].reshape(n) if tensordict is not None else torch.ones(n, dtype=torch.bool)
+        seeds = tensordict["episode_seed"].reshape(n) if tensordict is not None else torch.zeros(n)
+        self._episodes = getattr(self, "_episodes", [None] * n)
+        for i in torch.nonzero(mask).reshape(-1).tolist():
+            self._episodes[i] = (int(seeds[i]), [])
+            RECORDED.append(self._episodes[i])
+        return super()._reset(tensordict, **kwargs)
+
+    def _step(self, tensordict):
+        actions = tensordict["action"].numpy()
+        for i in np.flatnonzero(~(self._terminated | self._truncated)):
+            self._episodes[i][1].append(actions[i].copy())
+        return super()._step(tensordict)
+
+
+RECORDED: list[tuple[int, list[np.ndarray]]] = []
+
+
+def training_episodes(generations: int, batch: int) -> list[tuple[int, np.ndarray]]:
+    """(reset seed, actions) of every episode of the 1-worker benchmark run, recorded in a rerun of it
+    (the run is deterministic), so the bare loop can replay exactly the physics that training did."""
+    RECORDED.clear()
+    training_rate(1, generations, batch, [f"env.task.make_env._target_={__name__}.RecordingGymEnv"])
+    return [(seed, np.stack(actions)) for seed, actions in RECORDED if actions]
+
+
+def _bare_rate(episodes: list[tuple[int, np.ndarray]]) -> float:
     torch.set_num_threads(1)
     env = WalkerEnv("ant", terminate_on_fall=False, max_steps=10**9)
-    env.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps, 8))
-    t0 = time.perf_counter()
-    for a in actions:
-        env.step(a)
-    return steps / (time.perf_counter() - t0)
+    steps, seconds = 0, 0.0
+    for seed, actions in episodes:
+        env.reset(seed=seed)
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        seconds += time.perf_counter() - t0
+        steps += len(actions)
+    return steps / seconds
 
 
-def bare_rate(cores: int, steps: int) -> float:
-    """env.step rate summed over ``cores`` processes stepping at the same time."""
+def bare_rate(cores: int, episodes: list[tuple[int, np.ndarray]]) -> float:
+    """env.step rate summed over ``cores`` processes replaying ``episodes`` at the same time."""
     with mp.get_context("spawn").Pool(cores) as pool:
-        return float(sum(pool.map(_bare_rate, [steps] * cores)))
+        return float(sum(pool.map(_bare_rate, [episodes] * cores)))
 
 
-def training_rate(workers: int, generations: int, batch: int) -> dict:
+def training_rate(workers: int, generations: int, batch: int, extra: list[str] = ()) -> dict:
     """A population plus 2 centre episodes that fill every worker's ``batch`` slots exactly once."""
     torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
     overrides = [
         "objective=es", "env=ant", f"workers={workers}", f"population={batch * workers - 2}",
         f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
-        f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false",
+        f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false", *extra,
     ]  # fmt: skip
     with initialize_config_module("conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
@@ -123,11 +160,13 @@ def main(argv: list[str] | None = None) -> dict:
         "--batch", type=int, default=16, help="env slots per worker (and episodes per worker)"
     )
     parser.add_argument("--generations", type=int, default=2)
-    parser.add_argument("--bare-steps", type=int, default=5000)
     args = parser.parse_args(argv)
     one = training_rate(1, args.generations, args.batch)
     two = training_rate(2, args.generations, args.batch)
-    bare1, bare2 = bare_rate(1, args.bare_steps), bare_rate(2, args.bare_steps)
+    episodes = training_episodes(args.generations, args.batch)
+    random = [(seed, np.random.default_rng(seed).uniform(-1, 1, a.shape)) for seed, a in episodes]
+    bare1, bare2 = bare_rate(1, episodes), bare_rate(2, episodes)
+    bare_random = bare_rate(1, random)
     update = paper_update()
     paper_bytes = paper_population_bytes()
     result = {
@@ -135,6 +174,8 @@ def main(argv: list[str] | None = None) -> dict:
         "train_2w_steps_per_s": round(two["steps_per_s"], 1),
         "bare_1core_steps_per_s": round(bare1, 1),
         "bare_2core_steps_per_s": round(bare2, 1),
+        "bare_1core_random_actions_steps_per_s": round(bare_random, 1),
+        "ratio_1w_vs_random_actions": round(one["steps_per_s"] / bare_random, 3),
         "ratio_1w": round(one["steps_per_s"] / bare1, 3),
         "ratio_2w": round(two["steps_per_s"] / bare2, 3),
         "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
