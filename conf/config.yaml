@@ -3,6 +3,7 @@ defaults:
   - objective: quality_evolvability   # es | evolvability | entropy_evolvability | quality_evolvability | quality_entropy_evolvability
   - env: deceptive_point              # point | directional_point | deceptive_point | function
   - optimizer: adam
+  - logger: wandb                     # wandb (offline unless logger.mode=online) | local
   - scale: laptop                     # laptop (minutes on 2 cores) | paper (SPEC §3: P = 10,000)
   - _self_
 

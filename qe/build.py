@@ -10,6 +10,7 @@ from omegaconf import DictConfig
 from objectives import Objective
 
 from .es import MirroredES
+from .loggers import Logger
 from .rankers import NSGA2Ranker, Ranker
 from .tasks import Task
 
@@ -25,6 +26,7 @@ class RunParts:
     ranker: Ranker
     es: MirroredES
     make_optimizer: object
+    logger: Logger
 
 
 def check_config(cfg: DictConfig) -> None:
@@ -66,4 +68,7 @@ def build(cfg: DictConfig) -> RunParts:
     es = MirroredES(noise, cfg.population, cfg.sigma, cfg.mirrored)
     task = instantiate(cfg.env.task)
     make_optimizer = instantiate(cfg.optimizer)
-    return RunParts(task, objectives, ranker, es, make_optimizer)
+    logger = instantiate(cfg.logger)
+    if not isinstance(logger, Logger):
+        raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.loggers.Logger")
+    return RunParts(task, objectives, ranker, es, make_optimizer, logger)

@@ -9,22 +9,26 @@ from __future__ import annotations
 
 import logging
 import multiprocessing as mp
+import os
 import sys
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from .build import ConfigError, RunParts, build
 from .distributed import (
     DistContext,
     close_group,
-    free_address,
     init_group,
+    main_store,
     resolve_workers,
     single_thread_per_worker,
     under_torchrun,
+    wait_for_workers,
+    worker_store,
 )
 from .outputs import RunOutputs
 from .plots import final_position_histogram
@@ -36,6 +40,7 @@ log = logging.getLogger("qe")
 def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContext | None) -> Trainer:
     """Train this rank's copy of the run; only the main rank writes to ``run_dir``."""
     outputs = RunOutputs(run_dir)
+    main = context is None or context.is_main
     trainer = Trainer(
         task=parts.task,
         objectives=parts.objectives,
@@ -49,9 +54,9 @@ def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContex
         population_every=cfg.output.population_every,
         obs_norm=dict(cfg.obs_norm),
         progress=cfg.progress,
+        logger=parts.logger if main else None,
         context=context,
     )
-    main = context is None or context.is_main
     state = outputs.load_checkpoint() if cfg.resume else None
     if state is not None:
         trainer.load_state_dict(state)
@@ -60,35 +65,53 @@ def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContex
             log.info("resumed from %s at generation %d", outputs.checkpoint_path, trainer.generation)
     elif main and outputs.metrics_path.exists():
         outputs.metrics_path.unlink()
+    if main:
+        config = OmegaConf.to_container(cfg, resolve=True)
+        trainer.logger.start(config, outputs.dir, state.get("logger") if state else None)
     if context is not None:
         context.barrier()
-    trainer.run()
-    if main and cfg.output.histogram and trainer.last is not None:
-        walls = trainer.task.walls
-        path = final_position_histogram(
-            trainer.last.bc.numpy(),
-            outputs.dir / "final_positions.png",
-            walls=walls.numpy() if walls is not None and len(walls) else None,
-            title=f"{cfg.objective.name} on {cfg.env.name}, generation {trainer.generation - 1}",
-        )
-        log.info("wrote %s", path)
+    try:
+        trainer.run()
+        if main:
+            finish_run(cfg, trainer)
+    except BaseException:
+        trainer.logger.finish(exit_code=1)
+        raise
+    trainer.logger.finish()
     return trainer
 
 
-def _worker(rank: int, world: int, address: str, cfg: dict, run_dir: str) -> None:
+def finish_run(cfg: DictConfig, trainer: Trainer) -> None:
+    """The main rank's last outputs: the final-position histogram, and the checkpoint to the tracker."""
+    g = trainer.generation - 1
+    if cfg.output.histogram and trainer.last is not None and trainer.last.bc.shape[-1] == 2:
+        path = final_position_histogram(
+            trainer.last.bc.numpy(),
+            trainer.outputs.dir / "final_positions.png",
+            walls=trainer.walls(),
+            title=f"{cfg.objective.name} on {cfg.env.name}, generation {g}",
+        )
+        trainer.logger.log_image("final_positions_last", path, g)
+        log.info("wrote %s", path)
+    if trainer.outputs.checkpoint_path.exists():
+        trainer.logger.log_checkpoint(trainer.outputs.checkpoint_path)
+
+
+def _worker(rank: int, world: int, port: int, cfg: dict, run_dir: str) -> None:
     """Entry point of a worker process started by ``train``."""
     single_thread_per_worker(world)
     config = OmegaConf.create(cfg)
     parts = build(config)
-    context = init_group(rank, world, address)
+    context = init_group(rank, world, worker_store(port, world))
     try:
         run_rank(config, run_dir, parts, context)
     finally:
         close_group()
 
 
-def train(cfg: DictConfig, run_dir: str) -> Trainer:
-    """Build the run described by ``cfg`` (checking it first) and train it on ``cfg.workers`` ranks."""
+def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
+    """Build the run described by ``cfg`` (checking it first) and train it on ``cfg.workers`` ranks
+    (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it)."""
     parts = build(cfg)
     if under_torchrun():
         context = init_group()
@@ -97,37 +120,53 @@ def train(cfg: DictConfig, run_dir: str) -> Trainer:
             return run_rank(cfg, run_dir, parts, context)
         finally:
             close_group()
-    world = resolve_workers(cfg.workers)
+    world = resolve_workers(cfg.workers, concurrent_jobs)
     if world > cfg.population:
         raise ConfigError(f"workers={world} is more than the population of {cfg.population}")
     if world == 1:
         return run_rank(cfg, run_dir, parts, None)
     single_thread_per_worker(world)
-    address = free_address()
+    if mp.get_start_method(allow_none=True) not in (None, "spawn", "fork", "forkserver"):
+        mp.set_start_method("spawn", force=True)  # a joblib (loky) job: its children cannot use "loky"
+    store = main_store(world)
     container = OmegaConf.to_container(cfg, resolve=True)
     spawn = mp.get_context("spawn")
     procs = [
-        spawn.Process(target=_worker, args=(r, world, address, container, run_dir)) for r in range(1, world)
+        spawn.Process(target=_worker, args=(r, world, store.port, container, run_dir))
+        for r in range(1, world)
     ]
     for p in procs:
         p.start()
     try:
-        context = init_group(0, world, address)
+        wait_for_workers(store, procs)
+        context = init_group(0, world, store)
         trainer = run_rank(cfg, run_dir, parts, context)
     finally:
         close_group()
         for p in procs:
             p.join(timeout=60)
+            if p.exitcode is None:
+                p.kill()
     failed = [p.exitcode for p in procs if p.exitcode]
     if failed:
         raise RuntimeError(f"worker processes exited with codes {failed}")
     return trainer
 
 
+def concurrent_jobs() -> int:
+    """How many jobs of this Hydra sweep run at once on this machine: the joblib launcher's ``n_jobs``
+    (−1: one per core); 1 for a single run and for launchers that give each job its own allocation."""
+    hydra_cfg = HydraConfig.get()
+    n_jobs = hydra_cfg.launcher.get("n_jobs") if hydra_cfg.mode == RunMode.MULTIRUN else None
+    if n_jobs is None:
+        return 1
+    return os.cpu_count() or 1 if int(n_jobs) < 0 else int(n_jobs)
+
+
 @hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
     try:
-        train(cfg, HydraConfig.get().runtime.output_dir)
+        train(cfg, HydraConfig.get().runtime.output_dir, concurrent_jobs())
     except (ConfigError, InstantiationException) as err:
         cause = err.__cause__ if isinstance(err, InstantiationException) and err.__cause__ else err
         print(f"error: {cause}", file=sys.stderr)

@@ -7,8 +7,9 @@
 from __future__ import annotations
 
 import os
-import socket
+import time
 from dataclasses import dataclass
+from datetime import timedelta
 
 import torch
 import torch.distributed as dist
@@ -39,13 +40,14 @@ def under_torchrun() -> bool:
     return "WORLD_SIZE" in os.environ and "RANK" in os.environ
 
 
-def init_group(rank: int | None = None, world: int | None = None, address: str | None = None) -> DistContext:
-    """Join a gloo group: from torchrun's environment, or at ``address`` (tcp://host:port) as ``rank``."""
+def init_group(rank: int | None = None, world: int | None = None, store=None) -> DistContext:
+    """Join a gloo group: from torchrun's environment, or through ``store`` (``main_store`` /
+    ``worker_store``) as ``rank``."""
     if not dist.is_initialized():
-        if address is None:
+        if store is None:
             dist.init_process_group("gloo")
         else:
-            dist.init_process_group("gloo", init_method=address, rank=rank, world_size=world)
+            dist.init_process_group("gloo", store=store, rank=rank, world_size=world)
     store = dist.distributed_c10d._get_default_store()
     return DistContext(dist.get_rank(), dist.get_world_size(), store)
 
@@ -55,16 +57,48 @@ def close_group() -> None:
         dist.destroy_process_group()
 
 
-def free_address() -> str:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
+JOINED = "qe/joined"
 
 
-def resolve_workers(workers: int | str) -> int:
-    """``auto`` = the cores this process may use; otherwise the number given (>= 1)."""
+def worker_store(port: int, world: int) -> dist.TCPStore:
+    """A started worker's connection to rank 0's store; counts itself in, for ``wait_for_workers``."""
+    store = dist.TCPStore("127.0.0.1", port, world, is_master=False, timeout=STARTUP_TIMEOUT)
+    store.add(JOINED, 1)
+    return store
+
+
+STARTUP_TIMEOUT = timedelta(minutes=5)
+
+
+def main_store(world: int) -> dist.TCPStore:
+    """Rank 0's store on a free loopback port (the OS picks it: no race with other runs)."""
+    return dist.TCPStore(
+        "127.0.0.1", 0, world, is_master=True, wait_for_workers=False, timeout=STARTUP_TIMEOUT
+    )
+
+
+def wait_for_workers(store: dist.TCPStore, procs: list, poll_s: float = 0.05) -> None:
+    """Block until every started worker has joined ``store``; a worker that exits first (a crash at
+    import or build time) fails the run at once instead of leaving rank 0 waiting for it."""
+    deadline = time.monotonic() + STARTUP_TIMEOUT.total_seconds()
+    while store.add(JOINED, 0) < len(procs):
+        dead = [(rank, p.exitcode) for rank, p in enumerate(procs, start=1) if p.exitcode is not None]
+        if dead:
+            raise RuntimeError(
+                "worker processes exited while starting (rank, exit code): "
+                f"{dead}; their errors are printed above"
+            )
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"workers did not join within {STARTUP_TIMEOUT}")
+        time.sleep(poll_s)
+
+
+def resolve_workers(workers: int | str, concurrent_jobs: int = 1) -> int:
+    """``auto`` = the cores this process may use, shared among ``concurrent_jobs`` runs started side by
+    side (a parallel Hydra sweep); otherwise the number given (>= 1)."""
     if workers == "auto":
-        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        return max(1, cores // max(1, concurrent_jobs))
     n = int(workers)
     if n < 1:
         raise ValueError(f"workers must be >= 1 or 'auto', got {workers}")

@@ -45,6 +45,7 @@ def final_position_histogram(
     ax.legend(loc="upper left")
     fig.tight_layout()
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 
+import numpy as np
 import torch
 from torch import Tensor
 from tqdm import tqdm
@@ -18,6 +19,7 @@ from objectives import Objective
 from .distributed import DistContext
 from .es import MirroredES
 from .evaluator import Evaluator
+from .loggers import LocalLogger, Logger
 from .obs_norm import ObsNormalizer
 from .outputs import RunOutputs
 from .rankers import Ranker
@@ -63,7 +65,7 @@ class Trainer:
         population_every: int = 10,
         obs_norm: dict | None = None,
         progress: bool = True,
-        on_generation: Callable[[dict], None] | None = None,
+        logger: Logger | None = None,
         context: DistContext | None = None,
     ) -> None:
         self.task, self.objectives, self.ranker, self.es = task, dict(objectives), ranker, es
@@ -73,7 +75,8 @@ class Trainer:
         self.evaluator = Evaluator(task, es.noise, context)
         self.seed, self.generations = int(seed), int(generations)
         self.center_episodes, self.population_every = int(center_episodes), int(population_every)
-        self.progress, self.on_generation = progress and self.is_main, on_generation
+        self.progress = progress and self.is_main
+        self.logger = logger or LocalLogger()
         self.es.noise.check_dim(task.num_params)
         self.center = task.init_params(generator(self.seed, 0, INIT_STREAM)).clone().requires_grad_(False)
         self.optimizer = make_optimizer([self.center])
@@ -93,6 +96,7 @@ class Trainer:
             "wall_s": self.wall_s,
             "torch_rng": torch.get_rng_state(),
             "seed": self.seed,
+            "logger": self.logger.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -138,8 +142,17 @@ class Trainer:
         )
         return row
 
+    def walls(self) -> np.ndarray | None:
+        """The task's walls as (x0, x1, y0, y1) rows, or None where it has none."""
+        walls = self.task.walls
+        return walls.numpy() if walls is not None and len(walls) else None
+
     def save_population(self, generation: int, ev: Evaluation) -> None:
+        """Offspring fitness, BC and extras of ``generation`` (and the walls, for figures)."""
         arrays = {"fitness": ev.fitness, "bc": ev.bc, **ev.extras}
+        walls = self.walls()
+        if walls is not None:
+            arrays["walls"] = torch.as_tensor(walls)
         self.outputs.save_population(generation, arrays)
 
     def run(self) -> list[dict]:
@@ -160,11 +173,11 @@ class Trainer:
             if not self.is_main:
                 continue
             self.outputs.append_metrics(row)
+            self.logger.log_metrics(row, g)
             if g % self.population_every == 0 or self.generation == self.generations:
                 self.save_population(g, self.last)
+                self.logger.log_population(g, self.last.bc.numpy(), self.walls())
             self.outputs.save_checkpoint(self.state_dict())
-            if self.on_generation is not None:
-                self.on_generation(row)
             bar.set_postfix(
                 fit=f"{row['fitness_mean']:.3g}",
                 evo=f"{row['evolvability']:.3g}",

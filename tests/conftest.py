@@ -29,6 +29,7 @@ ENVS = [*POINT_ENVS, "function", "gym", *ROBOT_ENVS]
 # Small and fast: a run of these settings takes well under a second per generation.
 FAST = [
     "workers=1",
+    "logger=local",
     "population=64",
     "generations=3",
     "center_episodes=2",

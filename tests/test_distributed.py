@@ -1,6 +1,7 @@
 """Real gloo process groups on loopback: the same run whatever the number of workers or the split."""
 
 import json
+import socket
 import subprocess
 import sys
 from datetime import timedelta
@@ -8,12 +9,17 @@ from datetime import timedelta
 import torch
 from torch.distributed import TCPStore
 
-from qe.distributed import free_address
 from qe.work import LocalWork, StoreWork
 
 from .conftest import FAST, ROOT, run_cli
 
 TIMING = {"wall_s", "steps_per_s"}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def outcome(run_dir):
@@ -75,7 +81,7 @@ def test_torchrun_launch_matches_a_single_process(tmp_path):
     args = [*FAST, "population=64", "generations=3"]
     single = run_cli(*args, "workers=1", f"hydra.run.dir={tmp_path / 'single'}")
     assert single.returncode == 0, single.stderr
-    port = free_address().rsplit(":", 1)[1]
+    port = free_port()
     cmd = [
         sys.executable,
         "-m",
@@ -95,3 +101,11 @@ def test_torchrun_launch_matches_a_single_process(tmp_path):
 def test_more_workers_than_offspring_is_a_config_error(tmp_path):
     out = run_cli(*FAST, "population=4", "workers=6", f"hydra.run.dir={tmp_path / 'x'}")
     assert out.returncode == 2 and "workers=6 is more than the population of 4" in out.stderr
+
+
+def test_a_worker_that_dies_while_starting_fails_the_run_at_once(tmp_path):
+    args = ["env=function", "env.fn=tests.faults:sphere_in_main_process_only", "env.dim=4"]
+    out = run_cli(*FAST, "workers=2", *args, f"hydra.run.dir={tmp_path}", timeout=120)
+    assert out.returncode != 0
+    assert "worker processes exited while starting (rank, exit code): [(1, 1)]" in out.stderr
+    assert "injected fault" in out.stderr

@@ -1,0 +1,2 @@
+# No tracker: the run directory (metrics.jsonl, population/, checkpoint.pt, PNGs) is the record.
+_target_: qe.loggers.LocalLogger

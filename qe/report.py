@@ -1,0 +1,229 @@
+"""The paper's figures from finished runs: ``python -m qe.report DIR... [--out OUT]``.
+
+DIR is a run directory or any folder above runs (a Hydra multirun). Writes to OUT (default DIR/report):
+per run, the 2-D histogram of the last generation's final (x, y) (walls drawn on deceptive tasks); per task,
+learning curves of the population mean fitness (mean ± std over seeds) per method and box + strip plots of
+the last generation's population mean per method; and ``summary.md``, a table per task and method.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from .outputs import METRICS  # noqa: E402
+from .plots import final_position_histogram  # noqa: E402
+
+METHODS = {  # config name → (the paper's label, colour), in the paper's order
+    "es": ("ES", "#1f77b4"),
+    "evolvability": ("E-ES", "#ff7f0e"),
+    "entropy_evolvability": ("E-ES (entropy)", "#d62728"),
+    "quality_evolvability": ("QE-ES", "#2ca02c"),
+    "quality_entropy_evolvability": ("QE-ES (entropy)", "#9467bd"),
+}
+
+
+def label(method: str) -> str:
+    return METHODS.get(method, (method, None))[0]
+
+
+def colour(method: str) -> str | None:
+    return METHODS.get(method, (None, None))[1]
+
+
+def method_order(methods) -> list[str]:
+    known = [m for m in METHODS if m in methods]
+    return known + sorted(m for m in methods if m not in METHODS)
+
+
+@dataclass
+class Run:
+    """One finished (or stopped) run: its config names, its metrics rows and its last population."""
+
+    path: Path
+    method: str
+    task: str
+    seed: int
+    rows: list[dict]
+
+    @property
+    def final(self) -> dict:
+        return self.rows[-1]
+
+    def last_population(self) -> dict[str, np.ndarray] | None:
+        files = sorted((self.path / "population").glob("gen_*.npz"))
+        if not files:
+            return None
+        with np.load(files[-1]) as data:
+            return {k: data[k] for k in data.files}
+
+
+def find_runs(dirs: list[Path]) -> list[Run]:
+    """Every directory under ``dirs`` with a metrics.jsonl and Hydra's .hydra/config.yaml."""
+    runs = []
+    for metrics in sorted({m for d in dirs for m in Path(d).rglob(METRICS)}):
+        path = metrics.parent
+        config = path / ".hydra" / "config.yaml"
+        rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
+        if not config.exists() or not rows:
+            continue
+        cfg = OmegaConf.load(config)
+        runs.append(Run(path, str(cfg.objective.name), str(cfg.env.name), int(cfg.seed), rows))
+    return runs
+
+
+def group(runs: list[Run]) -> dict[str, dict[str, list[Run]]]:
+    """task → method → runs (sorted by seed)."""
+    out: dict[str, dict[str, list[Run]]] = {}
+    for run in sorted(runs, key=lambda r: (r.task, r.method, r.seed)):
+        out.setdefault(run.task, {}).setdefault(run.method, []).append(run)
+    return out
+
+
+def run_histogram(run: Run, out_dir: Path) -> Path | None:
+    pop = run.last_population()
+    if pop is None or pop["bc"].ndim != 2 or pop["bc"].shape[1] != 2:
+        return None
+    title = f"{label(run.method)} on {run.task}, seed {run.seed}, generation {run.final['generation']}"
+    path = out_dir / "runs" / f"{run.task}_{run.method}_s{run.seed}.png"
+    return final_position_histogram(pop["bc"], path, walls=pop.get("walls"), title=title)
+
+
+def learning_curves(task: str, by_method: dict[str, list[Run]], out_dir: Path) -> Path:
+    """Population mean fitness per generation: mean ± std over the seeds of each method."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method in method_order(by_method):
+        runs = by_method[method]
+        n = min(len(r.rows) for r in runs)
+        curves = np.array([[row["fitness_mean"] for row in r.rows[:n]] for r in runs])
+        gens = [row["generation"] for row in runs[0].rows[:n]]
+        mean, std = curves.mean(axis=0), curves.std(axis=0)
+        ax.plot(gens, mean, color=colour(method), label=f"{label(method)} ({len(runs)} runs)")
+        ax.fill_between(gens, mean - std, mean + std, color=colour(method), alpha=0.2, linewidth=0)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("population mean fitness")
+    ax.set_title(task)
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, out_dir / f"{task}_learning_curves.png")
+
+
+def final_box_strip(task: str, by_method: dict[str, list[Run]], out_dir: Path) -> Path:
+    """Box plot and the runs as points: the last generation's population mean fitness per method."""
+    methods = method_order(by_method)
+    values = [[r.final["fitness_mean"] for r in by_method[m]] for m in methods]
+    fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(methods), 4))
+    box = ax.boxplot(values, patch_artist=True, widths=0.5, showfliers=False, medianprops={"color": "k"})
+    ax.set_xticks(range(1, len(methods) + 1), [label(m) for m in methods])
+    rng = np.random.default_rng(0)
+    for i, (method, vals) in enumerate(zip(methods, values, strict=True), start=1):
+        box["boxes"][i - 1].set(facecolor=colour(method) or "0.8", alpha=0.35)
+        ax.scatter(i + rng.uniform(-0.12, 0.12, len(vals)), vals, color=colour(method), zorder=3, s=18)
+    ax.set_ylabel("last generation's population mean fitness")
+    ax.set_title(task)
+    fig.tight_layout()
+    return _save(fig, out_dir / f"{task}_final_fitness.png")
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def summary_rows(by_method: dict[str, list[Run]]) -> list[dict]:
+    """Per method: runs, final fitness mean ± std over runs, final evolvability, and where the task has a
+    trap, the mean final escaped fraction, the runs whose final population is mostly past the wall and
+    the runs that had any offspring past it in any generation."""
+    out = []
+    for method in method_order(by_method):
+        runs = by_method[method]
+        fitness = np.array([r.final["fitness_mean"] for r in runs])
+        evolvability = np.array([r.final["evolvability"] for r in runs])
+        row = {
+            "method": label(method),
+            "runs": len(runs),
+            "generations": min(r.final["generation"] + 1 for r in runs),
+            "fitness_mean": float(fitness.mean()),
+            "fitness_std": float(fitness.std()),
+            "evolvability_mean": float(evolvability.mean()),
+            "evolvability_std": float(evolvability.std()),
+        }
+        if all("escaped_frac" in r.final for r in runs):
+            finals = np.array([r.final["escaped_frac"] for r in runs])
+            row["escaped_frac_mean"] = float(finals.mean())
+            row["runs_escaped"] = int((finals >= 0.5).sum())
+            row["runs_ever_escaped"] = sum(any(x["escaped_frac"] > 0 for x in r.rows) for r in runs)
+        out.append(row)
+    return out
+
+
+def summary_table(task: str, rows: list[dict]) -> str:
+    trap = all("escaped_frac_mean" in r for r in rows)
+    head = ["method", "runs", "generations", "final fitness (mean ± std)", "final evolvability"]
+    if trap:
+        head += ["final escaped fraction", "runs mostly escaped", "runs ever escaped"]
+    lines = [f"### {task}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [
+            r["method"],
+            str(r["runs"]),
+            str(r["generations"]),
+            f"{r['fitness_mean']:.3f} ± {r['fitness_std']:.3f}",
+            f"{r['evolvability_mean']:.3f} ± {r['evolvability_std']:.3f}",
+        ]
+        if trap:
+            n = r["runs"]
+            cells += [
+                f"{r['escaped_frac_mean']:.3f}",
+                f"{r['runs_escaped']}/{n}",
+                f"{r['runs_ever_escaped']}/{n}",
+            ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def report(dirs: list[Path], out_dir: Path) -> dict:
+    """Write every figure and summary.md for the runs under ``dirs``; returns the summary per task."""
+    runs = find_runs(dirs)
+    if not runs:
+        raise SystemExit(
+            f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {[str(d) for d in dirs]}"
+        )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary, sections = {}, ["# Summary", "", f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}.", ""]
+    for task, by_method in group(runs).items():
+        curves = learning_curves(task, by_method, out_dir)
+        box = final_box_strip(task, by_method, out_dir)
+        hists = [p for runs_ in by_method.values() for p in (run_histogram(r, out_dir) for r in runs_) if p]
+        summary[task] = summary_rows(by_method)
+        sections += [summary_table(task, summary[task]), f"![{task} learning curves]({curves.name})"]
+        sections += [f"![{task} final fitness]({box.name})", ""]
+        sections += [f"![{p.stem}](runs/{p.name})" for p in hists] + [""]
+    (out_dir / "summary.md").write_text("\n".join(sections))
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m qe.report", description=__doc__.splitlines()[0])
+    parser.add_argument("dirs", nargs="+", type=Path, help="run or multirun directories")
+    parser.add_argument("--out", type=Path, help="where to write (default: the first DIR/report)")
+    args = parser.parse_args(argv)
+    out = args.out or args.dirs[0] / "report"
+    report(args.dirs, out)
+    print(f"wrote {out / 'summary.md'}")
+
+
+if __name__ == "__main__":
+    main()
