@@ -11,7 +11,7 @@ seed: 0
 workers: auto             # evaluation processes (a gloo group on this machine); auto = every core
 mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their negatives
 center_episodes: 5        # noiseless episodes of μ per generation, for `center_fitness` (logging only)
-resume: false             # continue from checkpoint.pt in the run directory
+resume: auto              # auto: continue if the run directory holds a checkpoint | true: must | false: refuse one
 progress: true            # progress bar
 
 noise:
@@ -26,6 +26,7 @@ obs_norm:                 # running observation statistics (OpenAI ES / E-ES)
 output:
   population_every: 10    # offspring fitness/BC snapshots (population/*.npz); the last generation always
   histogram: true         # final_positions.png: 2-D histogram of the last generation's final (x, y)
+  keep_checkpoints: 3     # checkpoints/gen_NNNNN.pt: the last few, as hard links of checkpoint.pt
 
 hydra:
   run:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+from importlib.resources import files
 
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
@@ -29,6 +32,48 @@ class RunParts:
     logger: Logger
 
 
+GROUPS = ("objective", "env", "optimizer", "scale", "logger", "experiment")
+KNOWN = {  # what a `_target_` may name, for the error message
+    "objective": ["objectives.Fitness", "objectives.VarianceEvolvability", "objectives.EntropyEvolvability"],
+    "ranker": ["qe.rankers.ScalarRanker", "qe.rankers.NSGA2Ranker"],
+    "logger": ["qe.loggers.WandbLogger", "qe.loggers.LocalLogger"],
+    "env.task": ["qe.tasks.EnvTask", "qe.tasks.FunctionTask"],
+}
+
+
+def group_options(group: str) -> list[str]:
+    """The options of a config group: the YAML files in ``conf/<group>/``."""
+    return sorted(p.name[:-5] for p in files("conf").joinpath(group).iterdir() if p.name.endswith(".yaml"))
+
+
+def check_group_choices(overrides: Iterable[str]) -> None:
+    """``objective=foo`` (or a sweep ``objective=a,foo``) naming no option of the group: a one-line error
+    listing the options, before Hydra composes anything."""
+    for arg in overrides:
+        key, sep, value = arg.lstrip("+").partition("=")
+        if not sep or key not in GROUPS or "(" in value:
+            continue
+        options = group_options(key)
+        for choice in value.split(","):
+            if choice.strip() not in options:
+                raise ConfigError(f"unknown {key} {choice.strip()!r}; choose one of {options}")
+
+
+def build_node(node: DictConfig, what: str, kind: str):
+    """``instantiate(node)``, with a failure named by the config key and the classes it may use."""
+    try:
+        return instantiate(node)
+    except InstantiationException as err:
+        cause = err.__cause__ if err.__cause__ is not None else err
+        if isinstance(cause, ValueError | TypeError) and "Error locating target" not in str(err):
+            raise ConfigError(f"{what}: {cause}") from err
+        target = node.get("_target_")
+        raise ConfigError(
+            f"{what}._target_={target!r} cannot be built ({str(cause).splitlines()[0]}); "
+            f"{kind} classes here: {KNOWN[kind]}"
+        ) from err
+
+
 def check_config(cfg: DictConfig) -> None:
     """Cheap checks on the numbers, before anything is built."""
     if cfg.sigma <= 0:
@@ -51,11 +96,14 @@ def check_config(cfg: DictConfig) -> None:
 def build(cfg: DictConfig) -> RunParts:
     """Instantiate task, objectives, ranker, ES and optimizer factory from the config."""
     check_config(cfg)
-    objectives = {name: instantiate(node) for name, node in cfg.objective.objectives.items()}
+    objectives = {
+        name: build_node(node, f"objective.objectives.{name}", "objective")
+        for name, node in cfg.objective.objectives.items()
+    }
     for name, obj in objectives.items():
         if not isinstance(obj, Objective):
             raise ConfigError(f"objective {name!r} is a {type(obj).__name__}, not an objectives.Objective")
-    ranker = instantiate(cfg.objective.ranker)
+    ranker = build_node(cfg.objective.ranker, "objective.ranker", "ranker")
     if not isinstance(ranker, Ranker):
         raise ConfigError(f"objective.ranker is a {type(ranker).__name__}, not a qe.rankers.Ranker")
     if isinstance(ranker, NSGA2Ranker) and len(objectives) < 2:
@@ -66,9 +114,9 @@ def build(cfg: DictConfig) -> RunParts:
         )
     noise = instantiate(cfg.noise)
     es = MirroredES(noise, cfg.population, cfg.sigma, cfg.mirrored)
-    task = instantiate(cfg.env.task)
+    task = build_node(cfg.env.task, "env.task", "env.task")
     make_optimizer = instantiate(cfg.optimizer)
-    logger = instantiate(cfg.logger)
+    logger = build_node(cfg.logger, "logger", "logger")
     if not isinstance(logger, Logger):
         raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.loggers.Logger")
     return RunParts(task, objectives, ranker, es, make_optimizer, logger)

@@ -18,7 +18,8 @@ from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from .build import ConfigError, RunParts, build
+from . import stopping
+from .build import ConfigError, RunParts, build, check_group_choices
 from .distributed import (
     DistContext,
     close_group,
@@ -30,6 +31,7 @@ from .distributed import (
     wait_for_workers,
     worker_store,
 )
+from .evaluator import EvaluationError
 from .outputs import RunOutputs
 from .plots import final_position_histogram
 from .trainer import Trainer
@@ -38,8 +40,9 @@ log = logging.getLogger("qe")
 
 
 def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContext | None) -> Trainer:
-    """Train this rank's copy of the run; only the main rank writes to ``run_dir``."""
-    outputs = RunOutputs(run_dir)
+    """Train this rank's copy of the run; only the main rank writes to ``run_dir``. On resume the main
+    rank reads the checkpoint and every other rank receives it (they need not share its disk)."""
+    outputs = RunOutputs(run_dir, cfg.output.keep_checkpoints)
     main = context is None or context.is_main
     trainer = Trainer(
         task=parts.task,
@@ -57,7 +60,9 @@ def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContex
         logger=parts.logger if main else None,
         context=context,
     )
-    state = outputs.load_checkpoint() if cfg.resume else None
+    state = outputs.load_checkpoint() if main and resumes(cfg, outputs) else None
+    if context is not None:
+        state = context.broadcast(state)
     if state is not None:
         trainer.load_state_dict(state)
         if main:
@@ -71,7 +76,10 @@ def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContex
     if context is not None:
         context.barrier()
     try:
-        trainer.run()
+        with stopping.stop_on_signals():
+            if main and state is None:
+                outputs.save_checkpoint(trainer.state_dict())  # generation 0: a stop can always resume
+            trainer.run()
         if main:
             finish_run(cfg, trainer)
     except BaseException:
@@ -79,6 +87,22 @@ def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContex
         raise
     trainer.logger.finish()
     return trainer
+
+
+def resumes(cfg: DictConfig, outputs: RunOutputs) -> bool:
+    """``resume``: ``auto`` continues a run whose directory holds a checkpoint, ``true`` requires one,
+    ``false`` starts afresh and refuses a directory that already holds a run (nothing is overwritten)."""
+    mode, found = str(cfg.resume).lower(), outputs.has_checkpoint()
+    if mode not in ("auto", "true", "false"):
+        raise ConfigError(f"resume={cfg.resume!r}; choose one of auto, true, false")
+    if mode == "true" and not found:
+        raise ConfigError(f"resume=true but {outputs.dir} holds no checkpoint")
+    if mode == "false" and found:
+        raise ConfigError(
+            f"{outputs.dir} already holds a run (checkpoint.pt); continue it with resume=auto or "
+            "resume=true, or start elsewhere (hydra.run.dir=...)"
+        )
+    return found
 
 
 def finish_run(cfg: DictConfig, trainer: Trainer) -> None:
@@ -105,6 +129,8 @@ def _worker(rank: int, world: int, port: int, cfg: dict, run_dir: str) -> None:
     context = init_group(rank, world, worker_store(port, world))
     try:
         run_rank(config, run_dir, parts, context)
+    except stopping.StopRequested as stop:
+        sys.exit(stop.exit_code)
     finally:
         close_group()
 
@@ -113,6 +139,8 @@ def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
     """Build the run described by ``cfg`` (checking it first) and train it on ``cfg.workers`` ranks
     (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it)."""
     parts = build(cfg)
+    if int(os.environ.get("RANK", "0")) == 0:
+        resumes(cfg, RunOutputs(run_dir))  # a refused run directory fails before any worker starts
     if under_torchrun():
         context = init_group()
         single_thread_per_worker(context.world)
@@ -137,14 +165,16 @@ def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
     ]
     for p in procs:
         p.start()
+    ok = False
     try:
         wait_for_workers(store, procs)
         context = init_group(0, world, store)
         trainer = run_rank(cfg, run_dir, parts, context)
+        ok = True
     finally:
         close_group()
-        for p in procs:
-            p.join(timeout=60)
+        for p in procs:  # after a failure or a stop, workers may wait on rank 0: do not wait long
+            p.join(timeout=60 if ok else 5)
             if p.exitcode is None:
                 p.kill()
     failed = [p.exitcode for p in procs if p.exitcode]
@@ -165,13 +195,36 @@ def concurrent_jobs() -> int:
 
 @hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
+    run_dir = HydraConfig.get().runtime.output_dir
     try:
-        train(cfg, HydraConfig.get().runtime.output_dir, concurrent_jobs())
+        train(cfg, run_dir, concurrent_jobs())
     except (ConfigError, InstantiationException) as err:
         cause = err.__cause__ if isinstance(err, InstantiationException) and err.__cause__ else err
         print(f"error: {cause}", file=sys.stderr)
         sys.exit(2)
+    except stopping.StopRequested as stop:
+        print(f"{stop}; {checkpoint_note(run_dir)}", file=sys.stderr)
+        sys.exit(stop.exit_code)
+    except EvaluationError as err:
+        print(f"error: {err}; {checkpoint_note(run_dir)}", file=sys.stderr)
+        sys.exit(1)
+
+
+def checkpoint_note(run_dir: str) -> str:
+    """Where the run stands and the command that continues it."""
+    state = RunOutputs(run_dir).load_checkpoint()
+    done = state["generation"] if state else 0
+    overrides = [
+        o for o in HydraConfig.get().overrides.task if not o.startswith(("resume=", "hydra.run.dir="))
+    ]
+    command = " ".join(["python train.py", *overrides, f"hydra.run.dir={run_dir}", "resume=true"])
+    return f"the checkpoint in {run_dir} holds {done} completed generations; continue with: {command}"
 
 
 def main() -> None:
+    try:
+        check_group_choices(sys.argv[1:])
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
     _app()

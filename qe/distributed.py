@@ -22,6 +22,7 @@ class DistContext:
     rank: int
     world: int
     store: object
+    namespace: str = ""  # prefix of this attempt's store keys (torchrun keeps its store across restarts)
 
     @property
     def is_main(self) -> bool:
@@ -35,6 +36,12 @@ class DistContext:
     def barrier(self) -> None:
         dist.barrier()
 
+    def broadcast(self, obj):
+        """Rank 0's ``obj`` on every rank (used once, for a resumed run's checkpoint)."""
+        box = [obj if self.is_main else None]
+        dist.broadcast_object_list(box, src=0)
+        return box[0]
+
 
 def under_torchrun() -> bool:
     return "WORLD_SIZE" in os.environ and "RANK" in os.environ
@@ -43,13 +50,16 @@ def under_torchrun() -> bool:
 def init_group(rank: int | None = None, world: int | None = None, store=None) -> DistContext:
     """Join a gloo group: from torchrun's environment, or through ``store`` (``main_store`` /
     ``worker_store``) as ``rank``."""
+    attempt = os.environ.get("TORCHELASTIC_RESTART_COUNT", "0")
     if not dist.is_initialized():
-        if store is None:
-            dist.init_process_group("gloo")
-        else:
-            dist.init_process_group("gloo", store=store, rank=rank, world_size=world)
+        if store is None:  # torchrun: its store outlives restarts, so each attempt gets its own keys
+            rank, world = int(os.environ["RANK"]), int(os.environ["WORLD_SIZE"])
+            host, port = os.environ["MASTER_ADDR"], int(os.environ["MASTER_PORT"])
+            base = dist.TCPStore(host, port, world, is_master=False, timeout=STARTUP_TIMEOUT)
+            store = dist.PrefixStore(f"qe/attempt{attempt}/", base)
+        dist.init_process_group("gloo", store=store, rank=rank, world_size=world)
     store = dist.distributed_c10d._get_default_store()
-    return DistContext(dist.get_rank(), dist.get_world_size(), store)
+    return DistContext(dist.get_rank(), dist.get_world_size(), store, f"attempt{attempt}/")
 
 
 def close_group() -> None:

@@ -10,6 +10,22 @@ import torch
 from torch import Tensor
 
 
+class EpisodeError(RuntimeError):
+    """A task's env (or function) raised while evaluating job ``job`` (episode seed ``seed``)."""
+
+    def __init__(self, source: str, job: int, seed: int | None, cause: BaseException) -> None:
+        self.source, self.job, self.seed, self.cause = source, job, seed, cause
+        super().__init__(f"{source} raised {type(cause).__name__}: {cause} (job {job}, episode seed {seed})")
+
+
+class SlotError(RuntimeError):
+    """Raised by a batched env when the env of slot ``slot`` raised ``cause``."""
+
+    def __init__(self, slot: int, cause: BaseException) -> None:
+        self.slot, self.cause = slot, cause
+        super().__init__(f"slot {slot}: {type(cause).__name__}: {cause}")
+
+
 @dataclass
 class Jobs:
     """``total`` parameter vectors to evaluate: ``params(indices)`` materialises rows on demand; job i's
@@ -53,6 +69,13 @@ class Evaluation:
             obs_sum=None if keep is None else self.obs_sum[keep],
             obs_sumsq=None if keep is None else self.obs_sumsq[keep],
             obs_count=None if keep is None else self.obs_count[keep],
+        )
+
+    def where(self, mask: Tensor) -> Evaluation:
+        """The jobs in boolean ``mask``: fitness, BC and extras only (what objectives score)."""
+        extras = {k: v[mask] for k, v in self.extras.items()}
+        return Evaluation(
+            indices=self.indices[mask], fitness=self.fitness[mask], bc=self.bc[mask], extras=extras
         )
 
     def obs_totals(self) -> tuple[Tensor, Tensor, float] | None:

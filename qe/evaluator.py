@@ -12,13 +12,19 @@ import pickle
 import torch
 from torch import Tensor
 
+from . import stopping
 from .distributed import DistContext
 from .es import Offspring
+from .evaluation import EpisodeError
 from .noise import NoiseTable
 from .obs_norm import ObsNormalizer
 from .seeding import CENTER_STREAM, RECORD_STREAM, episode_seeds, generator
 from .tasks import Evaluation, Jobs, Task, assemble
 from .work import LocalWork, StoreWork
+
+
+class EvaluationError(RuntimeError):
+    """A task failed in a generation; the message names the env, generation, offspring and seed."""
 
 
 class Evaluator:
@@ -55,7 +61,14 @@ class Evaluator:
             return rows
 
         jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
-        ev = self.run(jobs, f"g{generation}", obs_norm)
+        try:
+            ev = self.run(jobs, f"{self.context.namespace if self.context else ''}g{generation}", obs_norm)
+        except EpisodeError as err:
+            who = f"offspring {err.job}" if err.job < p else f"centre episode {err.job - p}"
+            raise EvaluationError(
+                f"{err.source} raised {type(err.cause).__name__}: {err.cause} at generation {generation}, "
+                f"{who} (episode seed {err.seed})"
+            ) from err
         return ev.select(slice(0, p)), ev.select(slice(p, p + c))
 
     def run(self, jobs: Jobs, key: str, obs_norm: ObsNormalizer | None) -> Evaluation:
@@ -64,4 +77,9 @@ class Evaluator:
             return assemble([self.task.evaluate(jobs, LocalWork(jobs.total), obs_norm)], jobs.total)
         part = self.task.evaluate(jobs, StoreWork(ctx.store, key, jobs.total), obs_norm)
         self.bytes_sent += len(pickle.dumps(part))
-        return assemble(ctx.all_gather(part), jobs.total)
+        try:
+            parts = ctx.all_gather(part)
+        except RuntimeError:
+            stopping.check()  # a stop signal reached the other ranks too, and they left the gather
+            raise
+        return assemble(parts, jobs.total)

@@ -16,6 +16,7 @@ from tqdm import tqdm
 
 from objectives import Objective
 
+from . import stopping
 from .distributed import DistContext
 from .es import MirroredES
 from .evaluator import Evaluator
@@ -33,18 +34,41 @@ def score_matrix(objectives: Mapping[str, Objective], ev: Evaluation) -> Tensor:
     return torch.stack([c.double().reshape(-1) for c in cols], dim=1)
 
 
+def valid_mask(ev: Evaluation) -> Tensor:
+    """Offspring whose episode stayed finite (tasks flag the others as ``invalid``)."""
+    invalid = ev.extras.get("invalid")
+    return torch.ones(ev.fitness.numel(), dtype=torch.bool) if invalid is None else ~invalid.bool()
+
+
+def utilities_of(objectives: Mapping[str, Objective], ranker: Ranker, ev: Evaluation) -> Tensor:
+    """u (P,): the valid offspring ranked among themselves; invalid ones (non-finite physics) get the
+    lowest utility handed out, so the update moves away from them, and no NaN reaches the ranking."""
+    valid = valid_mask(ev)
+    if bool(valid.all()):
+        return ranker(score_matrix(objectives, ev))
+    utilities = torch.zeros(ev.fitness.numel(), dtype=torch.float64)
+    if int(valid.sum()) >= 2:
+        ranked = ranker(score_matrix(objectives, ev.where(valid))).double()
+        utilities[valid] = ranked
+        utilities[~valid] = ranked.min()
+    return utilities
+
+
 def population_metrics(ev: Evaluation) -> dict:
-    """Summaries over the offspring: mean/max fitness, evolvability = trace of the BC covariance."""
-    bc = ev.bc.double()
+    """Summaries over the valid offspring: mean/max fitness, evolvability = trace of the BC covariance,
+    and how many episodes were invalid."""
+    valid = valid_mask(ev)
+    fitness, bc = ev.fitness[valid], ev.bc[valid].double()
     row = {
-        "fitness_mean": float(ev.fitness.mean()),
-        "fitness_max": float(ev.fitness.max()),
-        "fitness_std": float(ev.fitness.std()),
+        "fitness_mean": float(fitness.mean()),
+        "fitness_max": float(fitness.max()) if fitness.numel() else float("nan"),
+        "fitness_std": float(fitness.std()),
         "evolvability": float(bc.var(dim=0, unbiased=False).sum()),
         "bc_mean": bc.mean(dim=0).tolist(),
+        "invalid_episodes": int((~valid).sum()),
     }
     if "escaped" in ev.extras:
-        row["escaped_frac"] = float(ev.extras["escaped"].float().mean())
+        row["escaped_frac"] = float(ev.extras["escaped"][valid].float().mean())
     return row
 
 
@@ -118,8 +142,7 @@ class Trainer:
         ev, center_ev = self.evaluator.generation(
             offspring, self.seed, g, self.center_episodes, self.obs_norm
         )
-        scores = score_matrix(self.objectives, ev)
-        utilities = self.ranker(scores)
+        utilities = utilities_of(self.objectives, self.ranker, ev)
         grad = self.es.gradient(offspring, utilities)
         self.es.step(self.optimizer, self.center, grad)
         totals = ev.obs_totals()
@@ -133,7 +156,7 @@ class Trainer:
         self.last = ev
         row = {"generation": g, **population_metrics(ev)}
         row.update(
-            center_fitness=float(center_ev.fitness.mean()),
+            center_fitness=float(center_ev.fitness[valid_mask(center_ev)].mean()),
             grad_norm=float(grad.norm()),
             center_norm=float(self.center.norm()),
             env_steps=self.env_steps,
@@ -166,6 +189,7 @@ class Trainer:
             dynamic_ncols=True,
         )
         while self.generation < self.generations:
+            stopping.check()
             row = self.step()
             g = row["generation"]
             rows.append(row)

@@ -10,3 +10,11 @@ if multiprocessing.parent_process() is not None:
 
 def sphere_in_main_process_only(params: torch.Tensor) -> dict[str, torch.Tensor]:
     return {"fitness": -(params**2).sum(dim=1), "bc": params[:, :2].clone()}
+
+
+def wrong_fitness_shape(params: torch.Tensor) -> dict[str, torch.Tensor]:
+    return {"fitness": params[:, :1], "bc": params[:, :2]}
+
+
+def no_bc(params: torch.Tensor) -> dict[str, torch.Tensor]:
+    return {"fitness": params.sum(dim=1)}

@@ -114,11 +114,27 @@ def test_function_task_from_the_command_line_improves_fitness(tmp_path):
         ("sigma=0", "sigma must be > 0, got 0"),
         ("optimizer.lr=-1", "optimizer.lr must be > 0, got -1"),
         ("env.fn=nowhere.module:fn", "cannot import module 'nowhere.module'"),
+        ("env.fn=tests.faults:wrong_fitness_shape", "returned fitness of shape (2, 1), expected (2,)"),
+        ("env.fn=tests.faults:no_bc", "must return a dict with 'fitness' and 'bc'"),
+        ("objective=quality", "unknown objective 'quality'; choose one of ['entropy_evolvability', 'es',"),
+        ("objective=es,nope", "unknown objective 'nope'"),
+        ("env=walker", "unknown env 'walker'; choose one of ['ant', 'deceptive_ant',"),
+        ("logger=tensorboard", "unknown logger 'tensorboard'; choose one of ['local', 'wandb']"),
+        ("objective.ranker._target_=qe.rankers.Borda", "objective.ranker._target_='qe.rankers.Borda' cannot"),
+        (
+            "objective.ranker._target_=qe.rankers.Borda",
+            "['qe.rankers.ScalarRanker', 'qe.rankers.NSGA2Ranker']",
+        ),
+        ("~objective.objectives.evolvability", "NSGA2Ranker needs at least 2 objectives"),
+        ("workers=65", "workers=65 is more than the population of 64"),
+        ("logger=wandb logger.mode=sometimes", "logger.mode='sometimes' is not one of"),
     ],
 )
 def test_bad_config_is_one_line_and_exit_2(tmp_path, override, message):
     args = ["env=function", *FAST] if override.startswith("env.fn") else list(FAST)
-    out = run_cli(*args, override, f"hydra.run.dir={tmp_path / 'bad'}")
-    assert out.returncode == 2
+    args += ["env.dim=4"] if override.startswith("env.fn") else []
+    out = run_cli(*args, *override.split(), f"hydra.run.dir={tmp_path / 'bad'}")
+    assert out.returncode == 2, out.stderr
     assert message in out.stderr
-    assert "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+    assert not (tmp_path / "bad" / "metrics.jsonl").exists()

@@ -33,7 +33,7 @@ from qe.rankers import NSGA2Ranker
 from qe.seeding import RECORD_STREAM, episode_seeds, generator
 from qe.tasks import Evaluation
 from qe.tasks.gym import BatchedGymEnv
-from qe.trainer import population_metrics, score_matrix
+from qe.trainer import population_metrics, utilities_of
 
 
 class RecordingGymEnv(BatchedGymEnv):
@@ -147,7 +147,7 @@ def paper_update_seconds(repeats: int = 3) -> dict:
         episode_seeds(0, g, torch.arange(p))
         torch.rand(p, generator=generator(0, g, RECORD_STREAM))
         ev = Evaluation(indices=torch.arange(p), fitness=fitness, bc=bc)
-        grad = es.gradient(off, ranker(score_matrix(objectives, ev)))
+        grad = es.gradient(off, utilities_of(objectives, ranker, ev))
         es.step(opt, center, grad)
         population_metrics(ev)
         best = min(best, time.perf_counter() - t0)

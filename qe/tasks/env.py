@@ -48,6 +48,7 @@ class EnvTask(Task):
         self.policy = MLPPolicy(obs_dim, act_dim, **(policy or {}))
         self.obs_dim = obs_dim
         self.walls = getattr(probe, "walls", None)
+        self.name = f"env {getattr(make_env, 'keywords', {}).get('env_id') or type(probe).__name__}"
 
     @property
     def env(self) -> EnvBase:
@@ -65,5 +66,14 @@ class EnvTask(Task):
     def evaluate(self, jobs: Jobs, work, obs_norm: ObsNormalizer | None) -> Evaluation:
         mean, std = obs_norm.frozen()
         return stream_episodes(
-            self.env, self.policy, jobs, work, mean, std, obs_norm.clip, self.max_steps, self.extra_keys
+            self.env,
+            self.policy,
+            jobs,
+            work,
+            mean,
+            std,
+            obs_norm.clip,
+            self.max_steps,
+            self.extra_keys,
+            self.name,
         )

@@ -8,7 +8,8 @@ from collections.abc import Callable
 import torch
 from torch import Tensor
 
-from qe.evaluation import Evaluation, Jobs, concat
+from qe import stopping
+from qe.evaluation import EpisodeError, Evaluation, Jobs, concat
 from qe.obs_norm import ObsNormalizer
 
 from .base import Task
@@ -43,6 +44,7 @@ class FunctionTask(Task):
         self.dim = int(dim)
         self.init_std = float(init_std)
         self.chunk = int(chunk)
+        self(torch.zeros(2, self.dim))  # the output's shapes are checked before any run starts
 
     @property
     def num_params(self) -> int:
@@ -72,8 +74,13 @@ class FunctionTask(Task):
     def evaluate(self, jobs: Jobs, work, obs_norm: ObsNormalizer | None) -> Evaluation:
         parts = []
         while (idx := work.take(self.chunk)).numel():
-            out = self(jobs.params(idx))
+            stopping.check()
+            try:
+                out = self(jobs.params(idx))
+            except Exception as err:
+                raise EpisodeError(f"function {self.fn_name}", int(idx[0]), None, err) from err
             extras = {k: v for k, v in out.items() if k not in ("fitness", "bc")}
+            extras["invalid"] = ~torch.isfinite(out["fitness"]) | ~torch.isfinite(out["bc"]).all(dim=1)
             parts.append(
                 Evaluation(indices=idx, fitness=out["fitness"].double(), bc=out["bc"].double(), extras=extras)
             )

@@ -19,6 +19,7 @@ from torchrl.envs import EnvBase, GymEnv
 from torchrl.envs.gym_like import default_info_dict_reader
 
 import envs  # noqa: F401  (registers the qe/* gymnasium ids)
+from qe.evaluation import SlotError
 
 
 def _probe(env_id: str, info_keys: Sequence[str], kwargs: dict) -> tuple[dict, object]:
@@ -100,7 +101,10 @@ class BatchedGymEnv(EnvBase):
         if tensordict is not None and "episode_seed" in tensordict.keys():
             seeds = tensordict["episode_seed"].reshape(n).tolist()
         for i in np.flatnonzero(mask):
-            obs, info = self.envs[i].reset(seed=seeds[i])
+            try:
+                obs, info = self.envs[i].reset(seed=seeds[i])
+            except Exception as err:
+                raise SlotError(int(i), err) from err
             self._record(i, obs, info)
             self._terminated[i] = self._truncated[i] = False
             self._reward[i] = 0.0
@@ -109,7 +113,10 @@ class BatchedGymEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions = tensordict["action"].numpy()
         for i in np.flatnonzero(~(self._terminated | self._truncated)):
-            obs, reward, terminated, truncated, info = self.envs[i].step(actions[i])
+            try:
+                obs, reward, terminated, truncated, info = self.envs[i].step(actions[i])
+            except Exception as err:
+                raise SlotError(int(i), err) from err
             self._record(i, obs, info)
             self._reward[i], self._terminated[i], self._truncated[i] = reward, terminated, truncated
         return self._state(reward=True)

@@ -1,0 +1,20 @@
+# @package _global_
+# Reduced study, Ant (docs/results.md): ES, E-ES, QE-ES × Ant, directional, deceptive × 5 seeds at the
+# largest budget a 2-core machine finishes in about 20 minutes: P = 50, 10 generations, episodes cut at
+# 200 steps (3.3 s) — 0.05% of one paper run's env steps. Run with
+#   python train.py -m +experiment=study_ant hydra/launcher=joblib hydra.launcher.n_jobs=2
+defaults:
+  - override /logger: local
+population: 50
+generations: 10
+progress: false
+env:
+  task:
+    max_steps: 200
+    batch_size: 13
+hydra:
+  sweeper:
+    params:
+      objective: es,evolvability,quality_evolvability
+      env: ant,directional_ant,deceptive_ant
+      seed: range(5)

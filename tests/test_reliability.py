@@ -1,0 +1,196 @@
+"""Faults injected into real runs: signals, killed processes, bad physics, exact resume."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from objectives import Fitness
+from qe.cli import train
+from qe.outputs import RunOutputs
+from qe.rankers import ScalarRanker
+from qe.tasks import Evaluation
+from qe.trainer import utilities_of
+
+from .conftest import FAST, ROOT, run_cli
+from .test_distributed import free_port
+
+TIMING = {"wall_s", "steps_per_s"}
+SLOW_ENOUGH = [*FAST, "generations=12", "population=200"]  # ~0.1 s a generation: time to hit it
+
+
+def outcome(run_dir):
+    rows = RunOutputs(run_dir).read_metrics()
+    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["center"]
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows], center
+
+
+def start(*args, **kw):
+    cmd = [sys.executable, str(ROOT / "train.py"), *args]
+    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def wait_for_rows(run_dir, n, proc, timeout=120):
+    deadline = time.monotonic() + timeout
+    while len(RunOutputs(run_dir).read_metrics()) < n:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+
+
+@pytest.fixture(scope="module")
+def undisturbed(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("undisturbed")
+    out = run_cli(*SLOW_ENOUGH, f"hydra.run.dir={run_dir}")
+    assert out.returncode == 0, out.stderr
+    return outcome(run_dir)
+
+
+def test_rerun_in_the_same_directory_resumes_automatically(tmp_path, undisturbed):
+    first = run_cli(*SLOW_ENOUGH, "generations=5", f"hydra.run.dir={tmp_path}")
+    assert first.returncode == 0, first.stderr
+    again = run_cli(*SLOW_ENOUGH, f"hydra.run.dir={tmp_path}")
+    assert again.returncode == 0, again.stderr
+    assert outcome(tmp_path)[0] == undisturbed[0] and torch.equal(outcome(tmp_path)[1], undisturbed[1])
+    kept = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
+    assert kept == ["gen_00010.pt", "gen_00011.pt", "gen_00012.pt"]
+
+
+def test_resume_false_refuses_a_directory_holding_a_run(tmp_path):
+    assert run_cli(*FAST, f"hydra.run.dir={tmp_path}").returncode == 0
+    before = (tmp_path / "metrics.jsonl").read_bytes()
+    out = run_cli(*FAST, "resume=false", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 2 and "already holds a run" in out.stderr
+    assert (tmp_path / "metrics.jsonl").read_bytes() == before
+
+
+@pytest.mark.parametrize("sig, workers", [(signal.SIGTERM, 1), (signal.SIGINT, 2)])
+def test_a_signal_stops_cleanly_and_the_run_resumes_exactly(tmp_path, undisturbed, sig, workers):
+    proc = start(*SLOW_ENOUGH, f"workers={workers}", f"hydra.run.dir={tmp_path}", start_new_session=True)
+    wait_for_rows(tmp_path, 3, proc)
+    os.killpg(proc.pid, sig)  # as Ctrl-C does: to every process of the run
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig, err
+    assert f"stopped by {signal.Signals(sig).name}" in err and "continue with: python train.py" in err
+    done = torch.load(tmp_path / "checkpoint.pt", weights_only=False)["generation"]
+    assert 3 <= done < 12 and len(RunOutputs(tmp_path).read_metrics()) in (done, done + 1)
+    command = err.split("continue with: ")[1].strip().split()
+    assert command[:2] == ["python", "train.py"]
+    resumed = run_cli(*command[2:], f"workers={workers}")
+    assert resumed.returncode == 0, resumed.stderr
+    rows, center = outcome(tmp_path)
+    assert rows == undisturbed[0] and torch.equal(center, undisturbed[1])
+
+
+def test_killed_while_writing_leaves_readable_outputs_and_resumes_exactly(tmp_path, undisturbed):
+    rng = np.random.default_rng(0)
+    for _ in range(4):  # SIGKILL at random moments, most of them inside a generation's writes
+        done = len(RunOutputs(tmp_path).read_metrics())
+        proc = start(*SLOW_ENOUGH, f"hydra.run.dir={tmp_path}")
+        wait_for_rows(tmp_path, done + 1, proc)  # the run is going again, then dies at a random moment
+        time.sleep(rng.uniform(0.0, 0.3))
+        proc.kill()
+        proc.communicate()
+        state = RunOutputs(tmp_path).load_checkpoint()
+        rows = RunOutputs(tmp_path).read_metrics()
+        assert state is not None and [r["generation"] for r in rows][: state["generation"]] == list(
+            range(state["generation"])
+        )
+    final = run_cli(*SLOW_ENOUGH, f"hydra.run.dir={tmp_path}")
+    assert final.returncode == 0, final.stderr
+    lines = (tmp_path / "metrics.jsonl").read_text().splitlines()
+    assert [json.loads(line)["generation"] for line in lines] == list(range(12))
+    rows, center = outcome(tmp_path)
+    assert rows == undisturbed[0] and torch.equal(center, undisturbed[1])
+
+
+def test_metrics_line_cut_short_is_ignored_and_dropped_on_resume(tmp_path, undisturbed):
+    assert run_cli(*SLOW_ENOUGH, "generations=4", f"hydra.run.dir={tmp_path}").returncode == 0
+    with open(tmp_path / "metrics.jsonl", "a") as f:
+        f.write('{"generation": 4, "fitness_me')  # what a kill in the middle of an append leaves
+    assert len(RunOutputs(tmp_path).read_metrics()) == 4
+    assert run_cli(*SLOW_ENOUGH, f"hydra.run.dir={tmp_path}").returncode == 0
+    rows, center = outcome(tmp_path)
+    assert rows == undisturbed[0] and torch.equal(center, undisturbed[1])
+
+
+def faulty(fault):
+    return [
+        "env=gym", f"env.id=tests.faulty_envs:qe_test/Point-{fault}-v0", "env.info_keys=[fitness,bc]",
+        "env.task.extra_keys=[]", "env.task.make_env._target_=qe.tasks.make_gym_env", "env.task.batch_size=8",
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("fault", ["nan_obs", "inf_fitness"])
+def test_non_finite_episodes_get_the_worst_utility_and_the_run_goes_on(compose_cfg, tmp_path, fault):
+    cfg = compose_cfg("objective=es", *FAST, "population=40", *faulty(fault))
+    trainer = train(cfg, str(tmp_path))
+    rows = trainer.outputs.read_metrics()
+    assert len(rows) == 3 and torch.isfinite(trainer.center).all()
+    pop = np.load(tmp_path / "population" / "gen_00002.npz")
+    assert rows[-1]["invalid_episodes"] == int(pop["invalid"].sum()) > 0
+    assert all(np.isfinite(r["fitness_mean"]) and np.isfinite(r["evolvability"]) for r in rows)
+    if fault == "nan_obs":
+        assert (pop["episode_length"][pop["invalid"]] == 10).all()
+
+
+def test_invalid_offspring_get_the_lowest_utility_and_do_not_disturb_the_others():
+    fitness = torch.tensor([3.0, float("nan"), 1.0, 2.0, float("inf"), 0.0], dtype=torch.float64)
+    invalid = ~torch.isfinite(fitness)
+    ev = Evaluation(torch.arange(6), fitness, torch.zeros(6, 2), extras={"invalid": invalid})
+    u = utilities_of({"fitness": Fitness()}, ScalarRanker(), ev)
+    alone = ScalarRanker()(fitness[~invalid][:, None])
+    assert torch.equal(u[~invalid], alone.double()) and (u[invalid] == alone.min()).all()
+
+
+def test_an_env_that_raises_is_named_with_generation_offspring_and_seed(tmp_path):
+    out = run_cli("objective=es", *FAST, "population=40", *faulty("raise_"), f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    line = out.stderr.strip().splitlines()[-1]
+    assert "env tests.faulty_envs:qe_test/Point-raise_-v0 raised RuntimeError: injected fault" in line
+    assert "at generation 0, offspring " in line and "(episode seed " in line
+    seed = int(line.split("(episode seed ")[1].split(")")[0])
+    assert seed % 5 == 0
+    assert RunOutputs(tmp_path).load_checkpoint()["generation"] == 0  # the last checkpoint is intact
+
+
+def rank_pids(parent: int, rank: int) -> list[int]:
+    """Processes below ``parent`` that torchrun started as ``rank`` (read from /proc)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            with open(f"/proc/{entry}/environ", "rb") as f:
+                env = f.read().split(b"\0")
+        except OSError:
+            continue
+        if f"RANK={rank}".encode() in env and ppid == parent:
+            found.append(int(entry))
+    return found
+
+
+def test_a_worker_killed_under_torchrun_restarts_from_the_checkpoint(tmp_path, undisturbed):
+    port = free_port()
+    cmd = [
+        sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--max-restarts=1",
+        f"--master_port={port}", str(ROOT / "train.py"), *SLOW_ENOUGH, f"hydra.run.dir={tmp_path}",
+    ]  # fmt: skip
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_rows(tmp_path, 3, proc)
+    (victim,) = rank_pids(proc.pid, 1)
+    os.kill(victim, signal.SIGKILL)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert "failed (exitcode: -9) local_rank: 1" in err
+    assert "resumed from" in (tmp_path / "cli.log").read_text()
+    rows, center = outcome(tmp_path)
+    assert rows == undisturbed[0] and torch.equal(center, undisturbed[1])
