@@ -68,6 +68,7 @@ def close_group() -> None:
 
 
 JOINED = "qe/joined"
+STARTUP_TIMEOUT = timedelta(minutes=5)
 
 
 def worker_store(port: int, world: int) -> dist.TCPStore:
@@ -75,9 +76,6 @@ def worker_store(port: int, world: int) -> dist.TCPStore:
     store = dist.TCPStore("127.0.0.1", port, world, is_master=False, timeout=STARTUP_TIMEOUT)
     store.add(JOINED, 1)
     return store
-
-
-STARTUP_TIMEOUT = timedelta(minutes=5)
 
 
 def main_store(world: int) -> dist.TCPStore:

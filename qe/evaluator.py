@@ -61,8 +61,9 @@ class Evaluator:
             return rows
 
         jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
+        key = f"{self.context.namespace if self.context else ''}g{generation}"  # the work counter's key
         try:
-            ev = self.run(jobs, f"{self.context.namespace if self.context else ''}g{generation}", obs_norm)
+            ev = self.run(jobs, key, obs_norm)
         except EpisodeError as err:
             who = f"offspring {err.job}" if err.job < p else f"centre episode {err.job - p}"
             raise EvaluationError(

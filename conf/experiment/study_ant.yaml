@@ -1,7 +1,7 @@
 # @package _global_
-# Reduced study, Ant (docs/results.md): ES, E-ES, QE-ES × Ant, directional, deceptive × 5 seeds at the
-# largest budget a 2-core machine finishes in about 20 minutes: P = 50, 10 generations, episodes cut at
-# 200 steps (3.3 s) — 0.05% of one paper run's env steps. Run with
+# Reduced study, Ant (docs/results.md): ES, E-ES, QE-ES × Ant, directional, deceptive × 5 seeds;
+# P = 50, 10 generations, episodes cut at 200 steps (3.3 s): 4.0M env steps in all, 16 minutes on 2 cores
+# (0.2% of one paper run's). A 2-hour study: population=100 generations=37 (about 7.5× the steps). Run with
 #   python train.py -m +experiment=study_ant hydra/launcher=joblib hydra.launcher.n_jobs=2
 defaults:
   - override /logger: local
