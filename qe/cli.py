@@ -60,7 +60,7 @@ def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContex
         logger=parts.logger if main else None,
         context=context,
     )
-    state = outputs.load_checkpoint() if main and resumes(cfg, outputs) else None
+    state = outputs.load_checkpoint() if main and outputs.has_checkpoint() else None  # ``check_resume`` ran
     if context is not None:
         state = context.broadcast(state)
     if state is not None:
@@ -89,7 +89,7 @@ def run_rank(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContex
     return trainer
 
 
-def resumes(cfg: DictConfig, outputs: RunOutputs) -> bool:
+def check_resume(cfg: DictConfig, outputs: RunOutputs) -> None:
     """``resume``: ``auto`` continues a run whose directory holds a checkpoint, ``true`` requires one,
     ``false`` starts afresh and refuses a directory that already holds a run (nothing is overwritten)."""
     mode, found = str(cfg.resume).lower(), outputs.has_checkpoint()
@@ -102,7 +102,6 @@ def resumes(cfg: DictConfig, outputs: RunOutputs) -> bool:
             f"{outputs.dir} already holds a run (checkpoint.pt); continue it with resume=auto or "
             "resume=true, or start elsewhere (hydra.run.dir=...)"
         )
-    return found
 
 
 def finish_run(cfg: DictConfig, trainer: Trainer) -> None:
@@ -140,7 +139,7 @@ def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
     (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it)."""
     parts = build(cfg)
     if int(os.environ.get("RANK", "0")) == 0:
-        resumes(cfg, RunOutputs(run_dir))  # a refused run directory fails before any worker starts
+        check_resume(cfg, RunOutputs(run_dir))  # a refused run directory fails before any worker starts
     if under_torchrun():
         context = init_group()
         single_thread_per_worker(context.world)

@@ -86,7 +86,9 @@ def stream_episodes(
     seeds[slots] = jobs.seeds[slot_job[slots]]
     mask = torch.zeros(k, dtype=torch.bool)
     mask[slots] = True
-    td = guarded(reset_slots, env, name, slot_job, jobs)(env, mask, seeds)
+    reset_env = guarded(reset_slots, name, slot_job, jobs)
+    step_env = guarded(env.step, name, slot_job, jobs)
+    td = reset_env(env, mask, seeds)
     while (slot_job >= 0).any():
         stopping.check()
         active = slot_job >= 0
@@ -98,7 +100,7 @@ def stream_episodes(
             obs_sumsq[recording] += o * o
         norm = torch.clamp((obs - obs_mean) / obs_std, -obs_clip, obs_clip).nan_to_num_(0.0)
         td["action"] = policy(params, norm).reshape(*shape, -1)
-        nxt = guarded(env.step, env, name, slot_job, jobs)(td)["next"]
+        nxt = step_env(td)["next"]
         slot_steps += active.long()
         broken = active & ~torch.isfinite(nxt["observation"].reshape(k, -1)).all(dim=1)
         invalid |= broken
@@ -128,7 +130,7 @@ def stream_episodes(
         mask[refilled] = True
         seeds = torch.zeros(k, dtype=torch.int64)
         seeds[refilled] = jobs.seeds[slot_job[refilled]]
-        reset = guarded(reset_slots, env, name, slot_job, jobs)(env, mask, seeds, nxt)
+        reset = reset_env(env, mask, seeds, nxt)
         td = _merge_reset(nxt, reset, mask) if k > 1 else reset
     lengths = torch.cat(out["length"])
     no_obs = torch.zeros(0, policy.obs_dim, dtype=torch.float64)
@@ -149,7 +151,7 @@ def stream_episodes(
     )
 
 
-def guarded(fn, env: EnvBase, name: str, slot_job: Tensor, jobs: Jobs):
+def guarded(fn, name: str, slot_job: Tensor, jobs: Jobs):
     """``fn`` with an env failure re-raised as an ``EpisodeError`` naming the env, job and episode seed
     (the slot comes from a batched env's ``SlotError``; an unbatched env has one slot)."""
 
