@@ -182,14 +182,20 @@ def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
     return trainer
 
 
-def concurrent_jobs() -> int:
-    """How many jobs of this Hydra sweep run at once on this machine: the joblib launcher's ``n_jobs``
-    (−1: one per core); 1 for a single run and for launchers that give each job its own allocation."""
-    hydra_cfg = HydraConfig.get()
-    n_jobs = hydra_cfg.launcher.get("n_jobs") if hydra_cfg.mode == RunMode.MULTIRUN else None
+def jobs_at_once(n_jobs: int | None, cores: int) -> int:
+    """joblib's ``n_jobs`` as a count: None → 1, n > 0 → n, n < 0 → cores + 1 + n (−1: every core)."""
     if n_jobs is None:
         return 1
-    return os.cpu_count() or 1 if int(n_jobs) < 0 else int(n_jobs)
+    n = int(n_jobs)
+    return n if n > 0 else max(1, cores + 1 + n)
+
+
+def concurrent_jobs() -> int:
+    """How many jobs of this Hydra sweep run at once on this machine: the joblib launcher's ``n_jobs``;
+    1 for a single run and for launchers that give each job its own allocation."""
+    hydra_cfg = HydraConfig.get()
+    n_jobs = hydra_cfg.launcher.get("n_jobs") if hydra_cfg.mode == RunMode.MULTIRUN else None
+    return jobs_at_once(n_jobs, os.cpu_count() or 1)
 
 
 @hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")

@@ -39,11 +39,14 @@ from qe.trainer import population_metrics, utilities_of
 class RecordingGymEnv(BatchedGymEnv):
     """``BatchedGymEnv`` that keeps every episode's reset seed and actions (``RECORDED``), for replay."""
 
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._episodes: list[tuple[int, list[np.ndarray]] | None] = [None] * self.batch_size[0]
+
     def _reset(self, tensordict=None, **kwargs):
         n = self.batch_size[0]
         mask = tensordict["_reset"].reshape(n) if tensordict is not None else torch.ones(n, dtype=torch.bool)
         seeds = tensordict["episode_seed"].reshape(n) if tensordict is not None else torch.zeros(n)
-        self._episodes = getattr(self, "_episodes", [None] * n)
         for i in torch.nonzero(mask).reshape(-1).tolist():
             self._episodes[i] = (int(seeds[i]), [])
             RECORDED.append(self._episodes[i])
