@@ -68,11 +68,15 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
 def test_throughput_benchmark_reports_every_figure(capsys):
     from qe.bench.throughput import main as bench_throughput
 
-    results = bench_throughput(["--batch", "4", "--generations", "1"])
+    results = bench_throughput(["--batch", "4", "--generations", "1", "--sweep", "2"])
     lines = capsys.readouterr().out.strip().splitlines()
     assert json.loads(lines[-1]) == results
-    for key in ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen"):
+    required = ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen")
+    for key in (*required, "ratio_1w_batch_2"):
         assert results[key] > 0
     assert results["ratio_1w"] == round(
         results["train_1w_steps_per_s"] / results["bare_1core_steps_per_s"], 3
+    )
+    assert results["ratio_1w_vs_interleaved_worlds"] == round(
+        results["train_1w_steps_per_s"] / results["bare_1core_4_worlds_steps_per_s"], 3
     )

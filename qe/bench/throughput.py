@@ -4,11 +4,14 @@ In one run: (1) real training generations of ES on the Ant (1000-step episodes, 
 so the work is fixed; a population that keeps every worker's slots busy) with 1 and with 2 workers, as
 env-steps/s; (2) the bare ``env.step`` loop of the same Ant on as many cores, one process per core,
 replaying the very episodes of the 1-worker run (same reset seeds and actions, so the same physics; the
-physics' cost depends on the actions), and for reference uniform random actions on one core;
+physics' cost depends on the actions), the same episodes K at a time in K worlds stepped in turn as a
+worker steps its K slots (what interleaving the worlds costs the physics, without any policy or wrapper),
+and for reference uniform random actions on one core;
 (3) the non-rollout part of a generation at paper scale (P = 10,000, 82,193 parameters: noise offsets,
 episode seeds, scores, NSGA-II ranking, gradient, Adam, metrics) on one core; (4) peak RSS per worker and
-the bytes all ranks send per generation, for the Ant runs and for one P = 10,000 point-robot generation.
-Prints a table, then one JSON line.
+the bytes all ranks send per generation, for the Ant runs and for one P = 10,000 point-robot generation;
+(5) with ``--sweep 1,2,4``: the 1-worker training rate with each of those slot counts on the same
+population, against the same bare rate. Prints a table, then one JSON line.
 """
 
 from __future__ import annotations
@@ -70,31 +73,42 @@ def training_episodes(generations: int, batch: int) -> list[tuple[int, np.ndarra
     return [(seed, np.stack(actions)) for seed, actions in RECORDED if actions]
 
 
-def _bare_rate(episodes: list[tuple[int, np.ndarray]]) -> float:
+def _bare_rate(episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
+    """env.step rate replaying ``episodes``, ``worlds`` at a time in as many Ant envs stepped in turn (as
+    a worker steps its slots): ``worlds > 1`` measures what interleaving the worlds costs the physics."""
     torch.set_num_threads(1)
-    env = WalkerEnv("ant", terminate_on_fall=False, max_steps=10**9)
+    envs = [WalkerEnv("ant", terminate_on_fall=False, max_steps=10**9) for _ in range(worlds)]
     steps, seconds = 0, 0.0
-    for seed, actions in episodes:
-        env.reset(seed=seed)
+    for start in range(0, len(episodes), worlds):
+        part = episodes[start : start + worlds]
+        batch = list(zip(envs[: len(part)], part, strict=True))
+        for env, (seed, _) in batch:
+            env.reset(seed=seed)
         t0 = time.perf_counter()
-        for a in actions:
-            env.step(a)
+        for t in range(max(len(actions) for _, (_, actions) in batch)):
+            for env, (_, actions) in batch:
+                if t < len(actions):
+                    env.step(actions[t])
         seconds += time.perf_counter() - t0
-        steps += len(actions)
+        steps += sum(len(actions) for _, (_, actions) in batch)
     return steps / seconds
 
 
-def bare_rate(cores: int, episodes: list[tuple[int, np.ndarray]]) -> float:
+def bare_rate(cores: int, episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
     """env.step rate summed over ``cores`` processes replaying ``episodes`` at the same time."""
     with mp.get_context("spawn").Pool(cores) as pool:
-        return float(sum(pool.map(_bare_rate, [episodes] * cores)))
+        return float(sum(pool.starmap(_bare_rate, [(episodes, worlds)] * cores)))
 
 
-def training_rate(workers: int, generations: int, batch: int, extra: list[str] = ()) -> dict:
-    """A population plus 2 centre episodes that fill every worker's ``batch`` slots exactly once."""
+def training_rate(
+    workers: int, generations: int, batch: int, extra: list[str] = (), episodes: int | None = None
+) -> dict:
+    """A population plus 2 centre episodes that give each worker ``episodes`` episodes (default: fill its
+    ``batch`` slots exactly once; more than ``batch`` refills the slots as episodes end)."""
     torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
+    population = (episodes or batch) * workers - 2
     overrides = [
-        "objective=es", "env=ant", f"workers={workers}", f"population={batch * workers - 2}",
+        "objective=es", "env=ant", f"workers={workers}", f"population={population}",
         f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
         f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false", *extra,
     ]  # fmt: skip
@@ -163,6 +177,12 @@ def main(argv: list[str] | None = None) -> dict:
         "--batch", type=int, default=16, help="env slots per worker (and episodes per worker)"
     )
     parser.add_argument("--generations", type=int, default=2)
+    parser.add_argument(
+        "--sweep",
+        type=lambda text: [int(k) for k in text.split(",")],
+        default=[],
+        help="also train with 1 worker and each of these slot counts, e.g. 1,2,4,8 (the same episodes)",
+    )
     args = parser.parse_args(argv)
     one = training_rate(1, args.generations, args.batch)
     two = training_rate(2, args.generations, args.batch)
@@ -170,6 +190,7 @@ def main(argv: list[str] | None = None) -> dict:
     random = [(seed, np.random.default_rng(seed).uniform(-1, 1, a.shape)) for seed, a in episodes]
     bare1, bare2 = bare_rate(1, episodes), bare_rate(2, episodes)
     bare_random = bare_rate(1, random)
+    bare_worlds = bare_rate(1, episodes, worlds=args.batch)
     update = paper_update()
     paper_bytes = paper_population_bytes()
     result = {
@@ -178,7 +199,9 @@ def main(argv: list[str] | None = None) -> dict:
         "bare_1core_steps_per_s": round(bare1, 1),
         "bare_2core_steps_per_s": round(bare2, 1),
         "bare_1core_random_actions_steps_per_s": round(bare_random, 1),
+        f"bare_1core_{args.batch}_worlds_steps_per_s": round(bare_worlds, 1),
         "ratio_1w_vs_random_actions": round(one["steps_per_s"] / bare_random, 3),
+        "ratio_1w_vs_interleaved_worlds": round(one["steps_per_s"] / bare_worlds, 3),
         "ratio_1w": round(one["steps_per_s"] / bare1, 3),
         "ratio_2w": round(two["steps_per_s"] / bare2, 3),
         "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
@@ -188,7 +211,10 @@ def main(argv: list[str] | None = None) -> dict:
         "bytes_per_gen": int(two["bytes_per_gen"]),
         "bytes_per_gen_p10000": int(paper_bytes),
     }
+    for k in args.sweep:
+        rate = training_rate(1, args.generations, k, episodes=args.batch)["steps_per_s"]
+        result[f"ratio_1w_batch_{k}"] = round(rate / bare1, 3)
     for key, value in result.items():
-        print(f"{key:30s} {value}")
+        print(f"{key:38s} {value}")
     print(json.dumps(result))
     return result
