@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import os
+import pickle
 import time
 from dataclasses import dataclass
 from datetime import timedelta
@@ -23,15 +24,25 @@ class DistContext:
     world: int
     store: object
     namespace: str = ""  # prefix of this attempt's store keys (torchrun keeps its store across restarts)
+    bytes_sent: int = 0  # payload this rank has sent in ``all_gather`` calls
 
     @property
     def is_main(self) -> bool:
         return self.rank == 0
 
     def all_gather(self, obj) -> list:
-        out = [None] * self.world
-        dist.all_gather_object(out, obj)
-        return out
+        """Every rank's ``obj``, in rank order: pickled once, padded to the longest, one gloo all-gather
+        (as ``all_gather_object``); this rank sends its length and its padded bytes to each other rank."""
+        data = torch.frombuffer(bytearray(pickle.dumps(obj)), dtype=torch.uint8)
+        sizes = [torch.zeros(1, dtype=torch.int64) for _ in range(self.world)]
+        dist.all_gather(sizes, torch.tensor([data.numel()], dtype=torch.int64))
+        longest = max(int(size) for size in sizes)
+        padded = torch.zeros(longest, dtype=torch.uint8)
+        padded[: data.numel()] = data
+        out = [torch.empty(longest, dtype=torch.uint8) for _ in range(self.world)]
+        dist.all_gather(out, padded)
+        self.bytes_sent += (self.world - 1) * (8 + longest)
+        return [pickle.loads(t[: int(n)].numpy().tobytes()) for t, n in zip(out, sizes, strict=True)]
 
     def barrier(self) -> None:
         dist.barrier()

@@ -7,8 +7,6 @@ in job order. Parameters never travel: only fitness, BC, extras and recorded obs
 
 from __future__ import annotations
 
-import pickle
-
 import torch
 from torch import Tensor
 
@@ -32,7 +30,6 @@ class Evaluator:
 
     def __init__(self, task: Task, noise: NoiseTable, context: DistContext | None = None) -> None:
         self.task, self.noise, self.context = task, noise, context
-        self.bytes_sent = 0
 
     def generation(
         self,
@@ -76,8 +73,9 @@ class Evaluator:
         ctx = self.context
         if ctx is None or ctx.world == 1:
             return assemble([self.task.evaluate(jobs, LocalWork(jobs.total), obs_norm)], jobs.total)
-        part = self.task.evaluate(jobs, StoreWork(ctx.store, key, jobs.total), obs_norm)
-        self.bytes_sent += len(pickle.dumps(part))
+        work = StoreWork(ctx.store, key, jobs.total)
+        part = self.task.evaluate(jobs, work, obs_norm)
+        ctx.bytes_sent += work.bytes_sent
         try:
             parts = ctx.all_gather(part)
         except RuntimeError:

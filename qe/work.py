@@ -23,16 +23,22 @@ class LocalWork:
 
 
 class StoreWork:
-    """Jobs claimed through an atomic counter ``key`` in a c10d store (``store.add`` is atomic)."""
+    """Jobs claimed through an atomic counter ``key`` in a c10d store (``store.add`` is atomic).
+
+    ``bytes_sent`` counts the claims' requests as TCPStore frames them: query type (1 byte), key length
+    (8), key, value (8); the store answers each with 8 bytes.
+    """
 
     def __init__(self, store, key: str, total: int) -> None:
         self.store, self.key, self.total = store, key, int(total)
         self.done = False
+        self.bytes_sent = 0
 
     def take(self, n: int) -> Tensor:
         if self.done or n <= 0:
             return torch.arange(0)
         end = int(self.store.add(self.key, int(n)))
+        self.bytes_sent += 17 + len(self.key.encode())
         start = end - int(n)
         if start >= self.total:
             self.done = True

@@ -1,6 +1,8 @@
 """Real gloo process groups on loopback: the same run whatever the number of workers or the split."""
 
 import json
+import multiprocessing as mp
+import pickle
 import socket
 import subprocess
 import sys
@@ -9,6 +11,7 @@ from datetime import timedelta
 import torch
 from torch.distributed import TCPStore
 
+from qe.distributed import DistContext
 from qe.work import LocalWork, StoreWork
 
 from .conftest import FAST, ROOT, run_cli
@@ -31,17 +34,45 @@ def outcome(run_dir):
 def test_store_work_hands_out_every_job_once():
     store = TCPStore("127.0.0.1", 0, 1, True, timeout=timedelta(seconds=30))
     a, b = StoreWork(store, "g0", 23), StoreWork(store, "g0", 23)
-    got = []
+    got, claims = [], 0
     while True:
+        claims += (not a.done) + (not b.done)  # a take that reaches the store
         x, y = a.take(3), b.take(5)
         if not x.numel() and not y.numel():
             break
         got += x.tolist() + y.tolist()
     assert sorted(got) == list(range(23))
+    assert a.bytes_sent + b.bytes_sent == claims * (17 + len("g0"))
     local = LocalWork(5)
     assert (
         local.take(3).tolist() == [0, 1, 2] and local.take(3).tolist() == [3, 4] and not local.take(1).numel()
     )
+
+
+def _gather(rank: int, port: int, results) -> None:
+    store = TCPStore("127.0.0.1", port, 2, rank == 0, timeout=timedelta(seconds=60))
+    torch.distributed.init_process_group("gloo", store=store, rank=rank, world_size=2)
+    context = DistContext(rank, 2, store)
+    got = context.all_gather({"rank": rank, "payload": list(range(100 * (rank + 1)))})
+    results.put((rank, got, context.bytes_sent))
+    torch.distributed.destroy_process_group()
+
+
+def test_all_gather_returns_every_rank_object_and_counts_the_padded_bytes():
+    spawn = mp.get_context("spawn")
+    results, port = spawn.Queue(), free_port()
+    procs = [spawn.Process(target=_gather, args=(rank, port, results)) for rank in range(2)]
+    for proc in procs:
+        proc.start()
+    out = sorted(results.get(timeout=120) for _ in procs)
+    for proc in procs:
+        proc.join(timeout=60)
+        assert proc.exitcode == 0
+    objects = [{"rank": r, "payload": list(range(100 * (r + 1)))} for r in range(2)]
+    longest = max(len(pickle.dumps(obj)) for obj in objects)
+    for _, got, sent in out:
+        assert got == objects
+        assert sent == 8 + longest  # its length and its padded bytes, to the one other rank
 
 
 def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):

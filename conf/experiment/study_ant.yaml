@@ -1,12 +1,12 @@
 # @package _global_
 # Reduced study, Ant (docs/results.md): ES, E-ES, QE-ES × Ant, directional, deceptive × 5 seeds;
-# P = 50, 10 generations, episodes cut at 200 steps (3.3 s): 4.0M env steps in all, 16 minutes on 2 cores
-# (0.2% of one paper run's). A 2-hour study: population=100 generations=37 (about 7.5× the steps). Run with
+# P = 100, 30 generations, episodes cut at 200 steps (3.3 s): 26M env steps in all, about 1 h 25 min on
+# 2 cores (1.3% of one paper run's env steps). Run with
 #   python train.py -m +experiment=study_ant hydra/launcher=joblib hydra.launcher.n_jobs=2
 defaults:
   - override /logger: local
-population: 50
-generations: 10
+population: 100
+generations: 30
 progress: false
 env:
   task:

@@ -123,9 +123,16 @@ def training_rate(
     rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {
         "steps_per_s": steps / wall,
-        "bytes_per_gen": trainer.evaluator.bytes_sent * workers / max(len(rows), 1),
+        "bytes_per_gen": bytes_sent(trainer, workers) / max(len(rows), 1),
         "peak_rss_mib": max(rss_self, rss_children if workers > 1 else 0.0),
     }
+
+
+def bytes_sent(trainer, workers: int) -> float:
+    """What all ranks sent: rank 0's count (its gathers, padded like every rank's, and its work claims)
+    times the number of ranks."""
+    context = trainer.evaluator.context
+    return 0.0 if context is None else float(context.bytes_sent * workers)
 
 
 def paper_population_bytes(workers: int = 2, population: int = 10_000) -> float:
@@ -137,7 +144,7 @@ def paper_population_bytes(workers: int = 2, population: int = 10_000) -> float:
     with initialize_config_module("conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
-        return train(cfg, run_dir).evaluator.bytes_sent * workers
+        return bytes_sent(train(cfg, run_dir), workers)
 
 
 def paper_update(repeats: int = 3) -> dict:
