@@ -24,7 +24,7 @@ class DistContext:
     world: int
     store: object
     namespace: str = ""  # prefix of this attempt's store keys (torchrun keeps its store across restarts)
-    bytes_sent: int = 0  # payload this rank has sent in ``all_gather`` calls
+    bytes_sent: int = 0  # what this rank has sent: its ``all_gather`` payloads and its work claims
 
     @property
     def is_main(self) -> bool:

@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> dict:
         "--sweep",
         type=lambda text: [int(k) for k in text.split(",")],
         default=[],
-        help="also train with 1 worker and each of these slot counts, e.g. 1,2,4,8 (the same episodes)",
+        help="also train with 1 worker and each of these slot counts, e.g. 1,2,4,8 (the same population)",
     )
     args = parser.parse_args(argv)
     one = training_rate(1, args.generations, args.batch)
