@@ -18,7 +18,7 @@ PRESETS = {
     "paper_ant": (ANT, 10, 10_000, 200, 1000),
     "paper_humanoid": (HUMANOID, 10, 10_000, 800, 1000),
     "study_point": (POINT, 5, 1000, 200, 100),
-    "study_ant": (ANT, 5, 100, 30, 200),
+    "study_ant": (ANT, 5, 100, 40, 200),
 }
 
 
