@@ -20,8 +20,8 @@ class Objective(SelectionPart, ABC):
     task reports per offspring (for example ``escaped``), so new objectives can use it.
 
     An objective that keeps state across generations (an archive) overrides the ``SelectionPart`` hooks
-    and ``begin`` (called before a generation's offspring are scored, with the centre's evaluation of that
-    generation); one whose scores depend on the generation overrides ``score``.
+    and ``observe`` (called with a policy's centre episodes when that policy is first measured, before any
+    of its offspring are scored); one whose scores depend on the generation overrides ``score``.
     """
 
     name: str = "objective"
@@ -33,5 +33,6 @@ class Objective(SelectionPart, ABC):
         """Scores (P,) of this generation's offspring; by default ``self(fitness, bc, **extras)``."""
         return self(fitness=ev.fitness, bc=ev.bc, **ev.extras)
 
-    def begin(self, center: Evaluation, generation: int) -> None:  # noqa: B027 (a hook)
-        """Before generation ``generation``'s offspring are scored (stateless objectives do nothing)."""
+    def observe(self, center: Evaluation, generation: int) -> None:  # noqa: B027 (a hook)
+        """A new policy's centre episodes, measured for generation ``generation`` (stateless objectives
+        ignore them)."""

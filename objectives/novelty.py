@@ -22,9 +22,10 @@ class Novelty(Objective):
     for an empty archive.
 
     The archive is this objective's state (checkpointed). ``archive_add`` decides what joins it: ``center``
-    (Conti et al., the default) the BC of the current policy θ_t (the mean of its centre episodes' BCs),
-    each generation before θ_t's offspring are scored, as Conti et al.'s code and the QE authors' later
-    code do; ``offspring`` every offspring's BC after the generation; ``none`` nothing (``add`` by hand).
+    (Conti et al., the default) the BC of each new policy (the mean of its centre episodes' BCs) when it is
+    first measured: θ_t before its offspring are scored, and with a meta-population each agent's initial
+    and updated centre, as Conti et al.'s code and the QE authors' later code do; ``offspring`` every
+    offspring's BC after the generation; ``none`` nothing (``add`` by hand).
     The k-nearest search is scipy's exact k-d tree (``cKDTree``): ``python -m qe.bench novelty`` measures
     it against chunked ``torch.cdist`` + ``topk`` at paper scale.
     """
@@ -63,8 +64,9 @@ class Novelty(Objective):
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:
         return self.novelty(fitness=fitness, bc=bc)
 
-    def begin(self, center: Evaluation, generation: int) -> None:
-        """Conti et al.: the current policy θ_t's BC is in the archive when its offspring are scored."""
+    def observe(self, center: Evaluation, generation: int) -> None:
+        """Conti et al.: each policy's BC joins the archive when it is first measured, so the current policy
+        θ_t's BC is in the archive when its offspring are scored."""
         if self.archive_add == "center" and center.bc.numel():
             self.add(center.bc.double().mean(dim=0, keepdim=True))
 

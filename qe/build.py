@@ -14,6 +14,7 @@ from objectives import Objective
 
 from .es import MirroredES
 from .loggers import Logger
+from .meta import check_agents
 from .rankers import Ranker
 from .selection import Selection
 from .tasks import Task
@@ -30,6 +31,7 @@ class RunParts:
     es: MirroredES
     make_optimizer: object
     logger: Logger
+    agents: int
 
 
 GROUPS = ("objective", "env", "optimizer", "scale", "logger", "experiment")
@@ -99,6 +101,8 @@ def check_config(cfg: DictConfig) -> None:
         raise ConfigError(f"generations must be >= 0, got {cfg.generations}")
     if cfg.optimizer.get("lr", 1.0) <= 0:
         raise ConfigError(f"optimizer.lr must be > 0, got {cfg.optimizer.lr}")
+    if cfg.center_episodes < 1:
+        raise ConfigError(f"center_episodes must be >= 1, got {cfg.center_episodes}")
     if not cfg.objective.get("objectives"):
         raise ConfigError("objective.objectives is empty: name at least one objective")
 
@@ -118,6 +122,7 @@ def build(cfg: DictConfig) -> RunParts:
         raise ConfigError(f"objective.ranker is a {type(ranker).__name__}, not a qe.rankers.Ranker")
     try:
         selection = Selection(objectives, ranker)
+        check_agents(cfg.objective.agents, objectives)
     except ValueError as err:
         raise ConfigError(f"objective: {err}") from err
     noise = instantiate(cfg.noise)
@@ -127,4 +132,4 @@ def build(cfg: DictConfig) -> RunParts:
     logger = build_node(cfg.logger, "logger", "logger")
     if not isinstance(logger, Logger):
         raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.loggers.Logger")
-    return RunParts(task, selection, es, make_optimizer, logger)
+    return RunParts(task, selection, es, make_optimizer, logger, int(cfg.objective.agents))

@@ -60,6 +60,7 @@ def run_rank(
         progress=cfg.progress,
         logger=parts.logger if main else None,
         context=context,
+        agents=parts.agents,
     )
     if context is not None:
         state = context.broadcast(state)
@@ -92,7 +93,7 @@ def run_rank(
 def check_resume(cfg: DictConfig, outputs: RunOutputs, parts: RunParts) -> dict | None:
     """``resume``: ``auto`` continues a run whose directory holds a checkpoint, ``true`` requires one,
     ``false`` starts afresh and refuses a directory that already holds a run (nothing is overwritten).
-    A checkpoint of another seed or another method is refused. Returns the checkpoint to resume from."""
+    A checkpoint of another seed, method or agent count is refused. Returns the checkpoint to resume from."""
     mode, found = str(cfg.resume).lower(), outputs.has_checkpoint()
     if mode not in ("auto", "true", "false"):
         raise ConfigError(f"resume={cfg.resume!r}; choose one of auto, true, false")
@@ -111,7 +112,7 @@ def check_resume(cfg: DictConfig, outputs: RunOutputs, parts: RunParts) -> dict 
     method = parts.selection.describe()
     differ = [
         f"{key} {state[key]!r} there, {ours!r} here"
-        for key, ours in (("seed", int(cfg.seed)), ("method", method))
+        for key, ours in (("seed", int(cfg.seed)), ("method", method), ("agent_count", parts.agents))
         if key in state and state[key] != ours
     ]
     if differ:

@@ -36,9 +36,11 @@ class Evaluator:
         seed: int,
         generation: int,
         center_episodes: int,
+        tag: str = "",
     ) -> tuple[Evaluation, Evaluation]:
         """The offspring's episodes and ``center_episodes`` noiseless ones of μ, in one stream of jobs so that
-        the centre's episodes fill env slots beside the offspring's instead of running alone at the end."""
+        the centre's episodes fill env slots beside the offspring's instead of running alone at the end.
+        ``tag`` tells apart several evaluations of one generation (the shared work counter's key)."""
         p, c = offspring.size, int(center_episodes)
         record = self.task.record_mask(seed, generation, p)
         seeds = torch.cat(
@@ -55,7 +57,7 @@ class Evaluator:
             return rows
 
         jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
-        key = f"{self.context.namespace if self.context else ''}g{generation}"  # the work counter's key
+        key = f"{self.context.namespace if self.context else ''}g{generation}{tag}"  # the work counter's key
         try:
             ev = self.run(jobs, key)
         except EpisodeError as err:
@@ -65,6 +67,13 @@ class Evaluator:
                 f"{who} (episode seed {err.seed})"
             ) from err
         return ev.select(slice(0, p)), ev.select(slice(p, p + c))
+
+    def center(self, center: Tensor, seed: int, generation: int, episodes: int, tag: str) -> Evaluation:
+        """``episodes`` noiseless episodes of ``center`` alone, seeded as generation ``generation``'s centre
+        episodes (a meta-population agent's centre, measured after its update)."""
+        none = torch.zeros(0, dtype=torch.int64)
+        alone = Offspring(center.detach().clone(), 1.0, none, torch.zeros(0), none)
+        return self.generation(alone, seed, generation, episodes, tag=tag)[1]
 
     def run(self, jobs: Jobs, key: str) -> Evaluation:
         ctx = self.context

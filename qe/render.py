@@ -18,6 +18,7 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 import envs  # noqa: F401  (registers the gymnasium ids)
+from qe.meta import best_center
 from qe.trainer import task_state
 
 
@@ -41,7 +42,7 @@ def render_policy(run: Path, out: Path, seed: int = 0, frame_every: int = 10, ma
     task.load_state_dict(task_state(state))
     norm = task.obs_norm
     mean, std = norm.frozen()
-    center = state["center"][None]
+    center = best_center(state)[None]
     env = gym.make(cfg.env.id, render_mode="rgb_array")
     obs, info = env.reset(seed=seed)
     frames = [env.render()]

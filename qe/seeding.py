@@ -8,7 +8,7 @@ from torch import Tensor
 MASK64 = 0xFFFFFFFFFFFFFFFF
 
 # Streams keep the uses of one (seed, generation) pair independent of each other.
-NOISE_STREAM, RECORD_STREAM, EPISODE_STREAM, CENTER_STREAM, INIT_STREAM = range(5)
+NOISE_STREAM, RECORD_STREAM, EPISODE_STREAM, CENTER_STREAM, INIT_STREAM, AGENT_STREAM = range(6)
 
 
 def hash_ints(*values: int) -> int:

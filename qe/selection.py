@@ -3,9 +3,9 @@
 The data path of one generation is evaluation → scores S (P × k, one column per objective) → utilities u
 (P,). ``Selection`` is the one place that state lives across generations on this path: an objective or
 ranker that keeps any (a novelty archive, an adaptive weight) returns it from ``state_dict``, gets it back
-from ``load_state_dict``, sees the centre's episodes before scoring (``begin``) and updates after the
-generation's ES step (``update``). The trainer's checkpoint holds ``Selection.state_dict()``, so such
-state survives a resume.
+from ``load_state_dict``, sees each new policy's centre episodes before its offspring are scored
+(``observe``) and updates after the generation's ES step (``update``). The trainer's checkpoint holds
+``Selection.state_dict()``, so such state survives a resume.
 """
 
 from __future__ import annotations
@@ -59,11 +59,12 @@ class Selection:
             utilities[~valid] = ranked.min()
         return utilities
 
-    def begin(self, center: Evaluation, generation: int) -> None:
-        """Before generation ``generation``'s offspring are scored: the objectives see the centre's episodes
-        of this generation (a novelty archive takes the current policy's BC here)."""
+    def observe(self, center: Evaluation, generation: int) -> None:
+        """A new policy's centre episodes, when it is first measured and before any of its offspring are
+        scored: the generation's centre with one agent, each agent's initial and updated centre with a
+        meta-population (a novelty archive takes the policy's BC here)."""
         for obj in self.objectives.values():
-            obj.begin(center, generation)
+            obj.observe(center, generation)
 
     def metrics(self) -> dict[str, float]:
         """The parts' logged scalars (an archive's size, an adaptive weight), each under its own name."""

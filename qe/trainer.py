@@ -1,7 +1,8 @@
 """The ES training loop, top to bottom.
 
 params → offspring → rollouts → (fitness, BC) → scores → utilities → gradient → optimizer, once per
-generation, then metrics, population snapshots and a checkpoint.
+generation, then metrics, population snapshots and a checkpoint. With a meta-population (Conti et al.'s
+M agents) each generation first chooses the agent whose centre and optimizer this path uses.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from .es import MirroredES
 from .evaluation import valid_mask
 from .evaluator import Evaluator
 from .loggers import LocalLogger, Logger
+from .meta import MetaPopulation, agents_state
 from .outputs import RunOutputs
-from .seeding import INIT_STREAM, generator
 from .selection import Selection
 from .tasks import Evaluation, Task
 
@@ -54,9 +55,10 @@ def task_state(checkpoint: dict) -> dict:
 class Trainer:
     """Runs ``generations`` ES generations of ``task``, ranking offspring by ``selection``.
 
-    Its checkpoint (``state_dict``) is composed of its parts' states: the centre μ and the optimizer's,
-    the task's (observation statistics), the selection's (objectives and ranker), the logger's, and the
-    seed and method that define the run (a resume compares them).
+    Its checkpoint (``state_dict``) is composed of its parts' states: each agent's centre μ and optimizer
+    (one agent unless ``agents`` > 1), the task's (observation statistics), the selection's (objectives
+    and ranker), the logger's, and the seed, method and agent count that define the run (a resume
+    compares them).
     """
 
     def __init__(
@@ -73,6 +75,7 @@ class Trainer:
         progress: bool = True,
         logger: Logger | None = None,
         context: DistContext | None = None,
+        agents: int = 1,
     ) -> None:
         self.task, self.selection, self.es = task, selection, es
         self.outputs = outputs
@@ -84,31 +87,36 @@ class Trainer:
         self.progress = progress and self.is_main
         self.logger = logger or LocalLogger()
         self.es.noise.check_dim(task.num_params)
-        self.center = task.init_params(generator(self.seed, 0, INIT_STREAM)).clone().requires_grad_(False)
-        self.optimizer = make_optimizer([self.center])
+        self.meta = MetaPopulation.create(
+            agents, task.init_params, make_optimizer, self.seed, selection.objectives
+        )
         self.generation = 0
         self.env_steps = 0
         self.wall_s = 0.0
         self.last: Evaluation | None = None
 
+    @property
+    def center(self) -> Tensor:
+        """The first agent's centre μ (the run's only one unless ``agents`` > 1)."""
+        return self.meta.agents[0].center
+
     def state_dict(self) -> dict:
         return {
             "generation": self.generation,
-            "center": self.center.detach().clone(),
-            "optimizer": self.optimizer.state_dict(),
+            "agents": self.meta.state_dict(),
             "task": self.task.state_dict(),
             "env_steps": self.env_steps,
             "wall_s": self.wall_s,
             "torch_rng": torch.get_rng_state(),
             "seed": self.seed,
             "method": self.selection.describe(),
+            "agent_count": self.meta.size,
             "selection": self.selection.state_dict(),
             "logger": self.logger.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
-        self.center.data.copy_(state["center"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        self.meta.load_state_dict(agents_state(state))
         self.task.load_state_dict(task_state(state))
         if "selection" in state:  # checkpoints written before selection kept state have none
             self.selection.load_state_dict(state["selection"])
@@ -122,16 +130,26 @@ class Trainer:
     def step(self) -> dict:
         """One generation; returns its metrics row."""
         g, t0 = self.generation, time.perf_counter()
-        offspring = self.es.ask(self.center, self.seed, g)
-        ev, center_ev = self.evaluator.generation(offspring, self.seed, g, self.center_episodes)
-        self.selection.begin(center_ev, g)
+        steps = sum(self.measure(m, g).steps for m in self.meta.unmeasured())
+        m = self.meta.choose(self.seed, g)
+        agent = self.meta.agents[m]
+        offspring = self.es.ask(agent.center, self.seed, g)
+        if self.meta.size == 1:
+            ev, center_ev = self.evaluator.generation(offspring, self.seed, g, self.center_episodes)
+            self.selection.observe(center_ev, g)
+            steps += center_ev.steps
+        else:  # the chosen agent's centre was measured when it was created or last updated
+            ev, _ = self.evaluator.generation(offspring, self.seed, g, 0)
+            center_ev = agent.measured
         utilities = self.selection.utilities(ev, g)
         grad = self.es.gradient(offspring, utilities)
-        self.es.step(self.optimizer, self.center, grad)
+        self.es.step(agent.optimizer, agent.center, grad)
         self.selection.update(ev, center_ev, g)
         self.task.update(ev, g)
+        if self.meta.size > 1:
+            steps += self.measure(m, g + 1).steps
         dt = time.perf_counter() - t0
-        steps = ev.steps + center_ev.steps
+        steps += ev.steps
         self.env_steps += steps
         self.wall_s += dt
         self.generation = g + 1
@@ -140,13 +158,25 @@ class Trainer:
         row.update(
             center_fitness=float(center_ev.fitness[valid_mask(center_ev)].mean()),
             grad_norm=float(grad.norm()),
-            center_norm=float(self.center.norm()),
+            center_norm=float(agent.center.norm()),
             env_steps=self.env_steps,
             wall_s=round(self.wall_s, 4),
             steps_per_s=round(steps / dt, 1) if dt > 0 else 0.0,
             **self.selection.metrics(),
         )
+        if self.meta.size > 1:
+            row["agent"] = m
         return row
+
+    def measure(self, m: int, generation: int) -> Evaluation:
+        """Agent m's centre episodes (seeded as ``generation``'s), kept for choosing and logging; its BC
+        joins the selection's state as a new policy's (Conti et al.'s archive)."""
+        agent = self.meta.agents[m]
+        agent.measured = self.evaluator.center(
+            agent.center, self.seed, generation, self.center_episodes, tag=f"a{m}"
+        )
+        self.selection.observe(agent.measured, generation)
+        return agent.measured
 
     def walls(self) -> np.ndarray | None:
         """The task's walls as (x0, x1, y0, y1) rows, or None where it has none."""

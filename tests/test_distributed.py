@@ -12,6 +12,7 @@ import torch
 from torch.distributed import TCPStore
 
 from qe.distributed import DistContext
+from qe.meta import best_center
 from qe.work import LocalWork, StoreWork
 
 from .conftest import FAST, ROOT, run_cli
@@ -27,7 +28,7 @@ def free_port() -> int:
 
 def outcome(run_dir):
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
-    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["center"]
+    center = best_center(torch.load(run_dir / "checkpoint.pt", weights_only=False))
     return [{k: v for k, v in r.items() if k not in TIMING} for r in rows], center
 
 

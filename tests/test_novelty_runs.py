@@ -1,5 +1,6 @@
-"""The novelty methods in real runs: every config trains, NSRA-ES's state survives a resume bit for bit
-with 1 and 2 workers, and the archive size and the weight reach metrics.jsonl and W&B."""
+"""The novelty methods in real runs: every config trains, NSRA-ES's state (archive, weight, and its five
+agents' centres and optimizers) survives a resume bit for bit with 1 and 2 workers, and the archive size
+and the weight reach metrics.jsonl and W&B."""
 
 import json
 
@@ -12,6 +13,7 @@ from .conftest import NOVELTY_OBJECTIVES, POINT_FAST, run_cli
 from .loggers import wandb_records
 
 TIMING = {"wall_s", "steps_per_s"}
+CONTI = ("novelty", "novelty_fitness", "novelty_fitness_adaptive")
 NSRA = ("objective=novelty_fitness_adaptive", "objective.ranker.patience=1", "objective.ranker.delta=0.3")
 
 
@@ -25,9 +27,13 @@ def test_each_novelty_method_trains_and_grows_its_archive(compose_cfg, tmp_path,
         compose_cfg(f"objective={objective}", *POINT_FAST, "output.histogram=false"), str(tmp_path)
     )
     rows = trainer.outputs.read_metrics()
-    assert [r["novelty_archive_size"] for r in rows] == [1.0, 2.0, 3.0]  # θ_t's BC, once per generation
+    m = trainer.meta.size
+    assert m == (5 if objective in CONTI else 1)  # Conti et al.'s M in the NS-ES configs
+    # one agent: θ_t's BC once per generation; M agents: each θ^m_0, then the updated agent's centre
+    expected = [1.0, 2.0, 3.0] if m == 1 else [m + 1.0, m + 2.0, m + 3.0]
+    assert [r["novelty_archive_size"] for r in rows] == expected
     assert ("ranker_fitness_weight" in rows[0]) == (objective == "novelty_fitness_adaptive")
-    assert len(trainer.selection.objectives["novelty"].archive) == 3
+    assert len(trainer.selection.objectives["novelty"].archive) == expected[-1]
 
 
 @pytest.mark.parametrize("workers", [1, 2])
@@ -53,6 +59,6 @@ def test_archive_size_and_weight_are_logged_to_wandb(tmp_path):
     logged = [h for h in wandb_records.history(log) if "fitness_mean" in h]
     rows = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
     assert (
-        [h["novelty_archive_size"] for h in logged] == [r["novelty_archive_size"] for r in rows] == [1, 2, 3]
+        [h["novelty_archive_size"] for h in logged] == [r["novelty_archive_size"] for r in rows] == [6, 7, 8]
     )
     assert [h["ranker_fitness_weight"] for h in logged] == [r["ranker_fitness_weight"] for r in rows]

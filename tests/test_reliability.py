@@ -13,6 +13,7 @@ import torch
 
 from objectives import Fitness
 from qe.cli import train
+from qe.meta import best_center
 from qe.outputs import RunOutputs
 from qe.rankers import ScalarRanker
 from qe.selection import Selection
@@ -27,7 +28,7 @@ SLOW_ENOUGH = [*FAST, "generations=12", "population=200"]  # ~0.1 s a generation
 
 def outcome(run_dir):
     rows = RunOutputs(run_dir).read_metrics()
-    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["center"]
+    center = best_center(torch.load(run_dir / "checkpoint.pt", weights_only=False))
     return [{k: v for k, v in r.items() if k not in TIMING} for r in rows], center
 
 

@@ -86,7 +86,11 @@ def test_cli_writes_every_output(tmp_path):
     png = (run_dir / "final_positions.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     state = torch.load(run_dir / "checkpoint.pt", weights_only=False)
-    assert state["generation"] == 3 and "exp_avg" in str(state["optimizer"]) and "obs_norm" in state["task"]
+    assert (
+        state["generation"] == 3
+        and "exp_avg" in str(state["agents"][0]["optimizer"])
+        and "obs_norm" in state["task"]
+    )
 
 
 def test_function_task_from_the_command_line_improves_fitness(tmp_path):

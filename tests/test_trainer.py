@@ -24,7 +24,7 @@ def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):
     trainer = train(cfg, str(tmp_path))
     state = RunOutputs(tmp_path).load_checkpoint()
     assert state["generation"] == 3 and state["seed"] == 0
-    assert torch.equal(state["center"], trainer.center)
+    assert state["agent_count"] == 1 and torch.equal(state["agents"][0]["center"], trainer.center)
     assert state["method"] == {
         "objectives": {"fitness": "tests.stateful_objectives.ArchiveBonus"},
         "ranker": "qe.rankers.scalar.ScalarRanker",
@@ -33,7 +33,7 @@ def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):
     assert archive["generations"] == [0, 1, 2] and archive["archive"].shape == (3, 2)
     assert torch.equal(state["task"]["obs_norm"]["sum"], trainer.task.obs_norm.sum)
     assert float(state["task"]["obs_norm"]["count"]) > 350  # at least one recorded 350-step episode
-    assert state["optimizer"]["state"]
+    assert state["agents"][0]["optimizer"]["state"]
 
 
 def test_a_run_starts_from_the_seeds_theta0(compose_cfg, tmp_path):

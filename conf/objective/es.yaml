@@ -1,5 +1,6 @@
 # ES (Salimans et al. 2017): fitness, centered ranks.
 name: es
+agents: 1                 # meta-population M (Conti et al.); > 1 needs an objective named novelty
 objectives:
   fitness:
     _target_: objectives.Fitness

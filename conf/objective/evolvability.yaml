@@ -2,6 +2,7 @@
 # algorithm. The E-ES code's variant: objective.objectives.evolvability.centered_bc_ranks=true
 # objective.ranker.mode=raw (Σ_d r̃_i,d² of per-dimension BC ranks, used directly as utilities).
 name: evolvability
+agents: 1                 # meta-population M (Conti et al.); > 1 needs an objective named novelty
 objectives:
   evolvability:
     _target_: objectives.VarianceEvolvability

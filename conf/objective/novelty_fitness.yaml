@@ -1,5 +1,6 @@
 # NSR-ES (Conti et al. 2018): the mean of the centered ranks of fitness and novelty.
 name: novelty_fitness
+agents: 5                 # Conti et al.'s M agents: each generation one, chosen by novelty, is updated
 objectives:
   fitness:
     _target_: objectives.Fitness

@@ -1,6 +1,7 @@
 # Quality evolvability novelty: fitness, variance evolvability and novelty, NSGA-II ranking (the QE authors'
 # later code, "quality_evo_var_innovation").
 name: quality_evolvability_novelty
+agents: 1                 # meta-population M (Conti et al.); > 1 needs an objective named novelty
 objectives:
   fitness:
     _target_: objectives.Fitness

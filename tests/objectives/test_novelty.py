@@ -49,7 +49,7 @@ def test_an_empty_archive_gives_zeros_and_the_call_form_equals_novelty():
 def test_the_current_policys_bc_joins_before_its_offspring_are_scored():
     nov = Novelty(k=1)
     center = Evaluation(torch.arange(2), torch.zeros(2), torch.tensor([[1.0, 1.0], [3.0, 1.0]]))
-    nov.begin(center, 0)
+    nov.observe(center, 0)
     assert torch.equal(
         nov.archive, torch.tensor([[2.0, 1.0]], dtype=torch.float64)
     )  # the mean of its episodes
@@ -58,7 +58,7 @@ def test_the_current_policys_bc_joins_before_its_offspring_are_scored():
     nov.update(offspring, center, 0)
     assert len(nov.archive) == 1 and nov.metrics() == {"archive_size": 1.0}
     every = Novelty(k=1, archive_add="offspring")
-    every.begin(center, 0)
+    every.observe(center, 0)
     every.update(offspring, center, 0)
     assert len(every.archive) == 3
 
