@@ -9,6 +9,7 @@ defaults:
 
 seed: 0
 workers: auto             # evaluation processes (a gloo group on this machine); auto = every core
+worker_timeout_s: 600     # a rank silent this long (killed, frozen) ends the run, named in one line
 mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their negatives
 center_episodes: 5        # noiseless episodes of μ per generation, for `center_fitness` (logging only)
 resume: auto              # auto: continue if the run directory holds a checkpoint | true: must | false: refuse one
@@ -29,6 +30,7 @@ output:
   keep_checkpoints: 3     # checkpoints/gen_NNNNN.pt: the last few, as hard links of checkpoint.pt
 
 hydra:
+  output_subdir: null     # .hydra/ is written by the app once the run is accepted (a refused command changes nothing)
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${objective.name}_${env.name}_s${seed}
   sweep:

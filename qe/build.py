@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from importlib.resources import files
+from typing import Any
 
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from objectives import Objective
 
@@ -72,37 +74,106 @@ def check_group_choices(overrides: Iterable[str]) -> None:
 
 
 def build_node(node: DictConfig, what: str, kind: str):
-    """``instantiate(node)``, with a failure named by the config key and the classes it may use."""
+    """``instantiate(node)``, with a failure named by the config key: a class that cannot be found lists
+    the ones that can; one that was found but raised while being built (a bad argument, a function task
+    failing its start-up probe) says what it raised."""
     try:
         return instantiate(node)
     except InstantiationException as err:
         cause = err.__cause__ if err.__cause__ is not None else err
-        if isinstance(cause, ValueError | TypeError) and "Error locating target" not in str(err):
-            raise ConfigError(f"{what}: {cause}") from err
         target = node.get("_target_")
-        raise ConfigError(
-            f"{what}._target_={target!r} cannot be built ({str(cause).splitlines()[0]}); "
-            f"{kind} classes here: {KNOWN[kind]}"
-        ) from err
+        if "Error locating target" in str(err):
+            raise ConfigError(
+                f"{what}._target_={target!r} cannot be built ({str(cause).splitlines()[0]}); "
+                f"{kind} classes here: {KNOWN[kind]}"
+            ) from err
+        if isinstance(cause, ValueError | TypeError):
+            raise ConfigError(f"{what}: {cause}") from err
+        first = str(cause).splitlines()[0] if str(cause) else ""
+        raise ConfigError(f"{what}: building {target} raised {type(cause).__name__}: {first}") from err
+
+
+def is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def is_real(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def at_least(low: float, real: bool = False) -> Callable[[Any], bool]:
+    return lambda v: (is_real(v) if real else is_int(v)) and v >= low
+
+
+def positive(v: Any) -> bool:
+    return is_real(v) and v > 0
+
+
+# Each plain value of the config: (key, test, what is allowed). Nodes with a `_target_` are checked by
+# the class they build.
+VALUES: list[tuple[str, Callable[[Any], bool], str]] = [
+    ("seed", is_int, "an integer"),
+    ("population", at_least(2), "an integer >= 2"),
+    ("sigma", positive, "a finite number > 0"),
+    ("generations", at_least(0), "an integer >= 0"),
+    ("mirrored", lambda v: isinstance(v, bool), "true or false"),
+    ("progress", lambda v: isinstance(v, bool), "true or false"),
+    ("center_episodes", at_least(1), "an integer >= 1 (the centre's episodes give center_fitness)"),
+    ("workers", lambda v: v == "auto" or at_least(1)(v), "auto or an integer >= 1"),
+    ("worker_timeout_s", positive, "a finite number of seconds > 0"),
+    ("resume", lambda v: v in ("auto", True, False), "auto, true or false"),
+    ("noise.size", at_least(1), "an integer >= 1"),
+    ("noise.seed", is_int, "an integer"),
+    ("obs_norm.clip", positive, "a finite number > 0"),
+    ("obs_norm.min_var", positive, "a finite number > 0"),
+    ("output.population_every", at_least(1), "an integer >= 1 (generations between snapshots)"),
+    ("output.histogram", lambda v: isinstance(v, bool), "true or false"),
+    ("output.keep_checkpoints", at_least(0), "an integer >= 0"),
+    ("optimizer.lr", positive, "a finite number > 0"),
+    ("optimizer.weight_decay", at_least(0, real=True), "a finite number >= 0"),
+    ("objective.agents", at_least(1), "an integer >= 1"),
+]
+MISSING_KEY = object()
+GROUP_NODES = ("objective", "env", "optimizer", "logger")
+PLAIN_NODES = ("noise", "obs_norm", "output")  # nodes whose keys are all known here (and `_target_`)
+OBJECTIVE_KEYS = ("name", "agents", "objectives", "ranker")
+
+
+def check_keys(cfg: DictConfig) -> None:
+    """A key no part reads (a typo, or ``+foo=1``) is refused rather than ignored."""
+    known = {k.split(".")[0] for k, _, _ in VALUES} | set(GROUP_NODES) | set(PLAIN_NODES)
+    for key in cfg:
+        if key not in known:
+            raise ConfigError(f"unknown config key {key!r}; the keys here: {sorted(known)}")
+    for node in PLAIN_NODES:
+        ours = {k.split(".")[1] for k, _, _ in VALUES if k.startswith(node + ".")} | {"_target_"}
+        for key in cfg[node]:
+            if key not in ours:
+                raise ConfigError(
+                    f"unknown config key {node}.{key}; {node} has {sorted(ours - {'_target_'})}"
+                )
+    for key in cfg.objective:
+        if key not in OBJECTIVE_KEYS:
+            raise ConfigError(f"unknown config key objective.{key}; objective has {list(OBJECTIVE_KEYS)}")
 
 
 def check_config(cfg: DictConfig) -> None:
-    """Cheap checks on the numbers, before anything is built."""
-    if cfg.sigma <= 0:
-        raise ConfigError(f"sigma must be > 0, got {cfg.sigma}")
-    if cfg.population < 2:
-        raise ConfigError(f"population must be >= 2, got {cfg.population}")
+    """Cheap checks of every plain value (type, range, finiteness) and of the keys, before anything is
+    built: one line naming the bad value and what is allowed."""
+    check_keys(cfg)
+    for key, ok, allowed in VALUES:
+        value = OmegaConf.select(cfg, key, default=MISSING_KEY)
+        if value is MISSING_KEY:
+            if key.startswith("optimizer."):
+                continue  # an optimizer without that hyperparameter
+            raise ConfigError(f"{key} is missing; it must be {allowed}")
+        if not ok(value):
+            raise ConfigError(f"{key}={value!r} is not allowed; it must be {allowed}")
     if cfg.mirrored and cfg.population % 2:
         raise ConfigError(
             f"population must be even with mirrored sampling, got {cfg.population} "
             "(use an even number or mirrored=false)"
         )
-    if cfg.generations < 0:
-        raise ConfigError(f"generations must be >= 0, got {cfg.generations}")
-    if cfg.optimizer.get("lr", 1.0) <= 0:
-        raise ConfigError(f"optimizer.lr must be > 0, got {cfg.optimizer.lr}")
-    if cfg.center_episodes < 1:
-        raise ConfigError(f"center_episodes must be >= 1, got {cfg.center_episodes}")
     if not cfg.objective.get("objectives"):
         raise ConfigError("objective.objectives is empty: name at least one objective")
 
@@ -128,6 +199,10 @@ def build(cfg: DictConfig) -> RunParts:
     noise = instantiate(cfg.noise)
     es = MirroredES(noise, cfg.population, cfg.sigma, cfg.mirrored)
     task = build_node(cfg.env.task, "env.task", "env.task")
+    try:
+        noise.check_dim(task.num_params)
+    except ValueError as err:
+        raise ConfigError(f"noise.size={cfg.noise.size}: {err}") from err
     make_optimizer = instantiate(cfg.optimizer)
     logger = build_node(cfg.logger, "logger", "logger")
     if not isinstance(logger, Logger):

@@ -11,6 +11,9 @@ import logging
 import multiprocessing as mp
 import os
 import sys
+import traceback
+from collections.abc import Callable
+from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -25,6 +28,7 @@ from .distributed import (
     close_group,
     init_group,
     main_store,
+    report_failure,
     resolve_workers,
     single_thread_per_worker,
     under_torchrun,
@@ -32,11 +36,14 @@ from .distributed import (
     worker_store,
 )
 from .evaluator import EvaluationError
-from .outputs import RunOutputs
+from .identity import differences, run_identity
+from .outputs import DirectoryInUse, RunOutputs, atomic_write
 from .plots import final_position_histogram
 from .trainer import Trainer
 
 log = logging.getLogger("qe")
+LOG = "cli.log"  # Hydra's job log in the run directory (the app's module is qe/cli.py)
+LOOPBACK = "lo0" if sys.platform == "darwin" else "lo"  # the loopback interface's name
 
 
 def run_rank(
@@ -61,16 +68,21 @@ def run_rank(
         logger=parts.logger if main else None,
         context=context,
         agents=parts.agents,
+        identity=run_identity(cfg),
+        worker_timeout_s=cfg.worker_timeout_s,
     )
     if context is not None:
         state = context.broadcast(state)
     if state is not None:
         trainer.load_state_dict(state)
         if main:
-            outputs.truncate_metrics(trainer.generation)
-            log.info("resumed from %s at generation %d", outputs.checkpoint_path, trainer.generation)
-    elif main and outputs.metrics_path.exists():
-        outputs.metrics_path.unlink()
+            if (
+                "metrics" in state
+            ):  # the rows the checkpoint covers, whatever the file lost or holds past them
+                outputs.write_metrics(trainer.rows)
+            else:  # a checkpoint from before checkpoints carried their rows
+                outputs.truncate_metrics(trainer.generation)
+                trainer.rows = outputs.read_metrics()
     if main:
         config = OmegaConf.to_container(cfg, resolve=True)
         trainer.logger.start(config, outputs.dir, state.get("logger") if state else None)
@@ -92,29 +104,36 @@ def run_rank(
 
 def check_resume(cfg: DictConfig, outputs: RunOutputs, parts: RunParts) -> dict | None:
     """``resume``: ``auto`` continues a run whose directory holds a checkpoint, ``true`` requires one,
-    ``false`` starts afresh and refuses a directory that already holds a run (nothing is overwritten).
-    A checkpoint of another seed, method or agent count is refused. Returns the checkpoint to resume from."""
-    mode, found = str(cfg.resume).lower(), outputs.has_checkpoint()
+    ``false`` starts afresh and refuses a directory that already holds a run. Nothing already written is
+    deleted: a directory holding metrics or checkpoint files but no readable checkpoint is refused, and so
+    is a checkpoint of another run (its identity, ``qe.identity``, differs from this config's: the message
+    names the keys). Reads only. Returns the checkpoint to resume from."""
+    mode, found, rows = str(cfg.resume).lower(), outputs.has_checkpoint(), outputs.holds_metrics()
     if mode not in ("auto", "true", "false"):
         raise ConfigError(f"resume={cfg.resume!r}; choose one of auto, true, false")
-    if mode == "true" and not found:
-        raise ConfigError(f"resume=true but {outputs.dir} holds no checkpoint")
-    if mode == "false" and found:
+    if mode == "false" and (found or rows):
         raise ConfigError(
-            f"{outputs.dir} already holds a run (checkpoint.pt); continue it with resume=auto or "
-            "resume=true, or start elsewhere (hydra.run.dir=...)"
+            f"{outputs.dir} already holds a run; continue it with resume=auto or resume=true, "
+            "or start elsewhere (hydra.run.dir=...)"
         )
-    if not found:
+    if not (found or rows):
+        if mode == "true":
+            raise ConfigError(f"resume=true but {outputs.dir} holds no checkpoint")
         return None
     state = outputs.load_checkpoint()
     if state is None:
-        return None
-    method = parts.selection.describe()
-    differ = [
-        f"{key} {state[key]!r} there, {ours!r} here"
-        for key, ours in (("seed", int(cfg.seed)), ("method", method), ("agent_count", parts.agents))
-        if key in state and state[key] != ours
-    ]
+        held = "checkpoint files that cannot be read" if found else "metrics.jsonl but no checkpoint"
+        raise ConfigError(
+            f"{outputs.dir} holds {held}, so it cannot be resumed, and nothing there is changed; "
+            "start the run elsewhere (hydra.run.dir=...)"
+        )
+    if "config" in state:
+        differ = differences(state["config"], run_identity(cfg))
+    else:  # a checkpoint from before checkpoints carried the run's identity
+        ours = {"seed": int(cfg.seed), "method": parts.selection.describe()}
+        differ = differences(
+            {k: state[k] for k in ours if k in state}, {k: ours[k] for k in ours if k in state}
+        )
     if differ:
         raise ConfigError(
             f"{outputs.dir} holds another run ({'; '.join(differ)}); resume it with its own config, "
@@ -144,24 +163,52 @@ def _worker(rank: int, world: int, port: int, cfg: dict, run_dir: str) -> None:
     single_thread_per_worker(world)
     config = OmegaConf.create(cfg)
     parts = build(config)
-    context = init_group(rank, world, worker_store(port, world))
+    context = init_group(rank, world, worker_store(port, world), config.worker_timeout_s)
     try:
         run_rank(config, run_dir, parts, context)
     except stopping.StopRequested as stop:
         sys.exit(stop.exit_code)
+    except Exception as err:  # rank 0 names this rank in one line; the traceback goes to the run's log
+        report_failure(context, err)
+        with open(Path(run_dir) / LOG, "a") as f:
+            f.write(f"worker rank {rank} failed:\n{traceback.format_exc()}")
+        sys.exit(1)
     finally:
         close_group()
 
 
-def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
+def train(
+    cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1, accepted: Callable[[], None] | None = None
+) -> Trainer:
     """Build the run described by ``cfg`` (checking it first) and train it on ``cfg.workers`` ranks
-    (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it)."""
+    (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it). Rank 0
+    checks the directory (``check_resume``), then holds its lock for the whole run and calls ``accepted``
+    (the Hydra app writes ``.hydra/`` there): a refused run has changed nothing."""
     parts = build(cfg)
-    state = None
+    state, lock = None, None
     if int(os.environ.get("RANK", "0")) == 0:
-        state = check_resume(cfg, RunOutputs(run_dir), parts)  # refused before any worker starts
+        outputs = RunOutputs(run_dir)
+        state = check_resume(cfg, outputs, parts)  # refused before any worker starts
+        try:
+            lock = outputs.lock()
+        except DirectoryInUse as err:
+            raise ConfigError(f"{err}: wait for it to end, or start elsewhere (hydra.run.dir=...)") from err
+        if accepted is not None:
+            accepted()
+        if state is not None:
+            log.info("resuming from %s at generation %d", outputs.loaded_from, state["generation"])
+    try:
+        return _train(cfg, run_dir, concurrent_jobs, parts, state)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _train(
+    cfg: DictConfig, run_dir: str, concurrent_jobs: int, parts: RunParts, state: dict | None
+) -> Trainer:
     if under_torchrun():
-        context = init_group()
+        context = init_group(timeout_s=cfg.worker_timeout_s)
         single_thread_per_worker(context.world)
         try:
             return run_rank(cfg, run_dir, parts, context, state)
@@ -173,6 +220,7 @@ def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
     if world == 1:
         return run_rank(cfg, run_dir, parts, None, state)
     single_thread_per_worker(world)
+    os.environ.setdefault("GLOO_SOCKET_IFNAME", LOOPBACK)  # gloo's own sockets on loopback too
     if mp.get_start_method(allow_none=True) not in (None, "spawn", "fork", "forkserver"):
         mp.set_start_method("spawn", force=True)  # a joblib (loky) job: its children cannot use "loky"
     store = main_store(world)
@@ -187,7 +235,7 @@ def train(cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1) -> Trainer:
     ok = False
     try:
         wait_for_workers(store, procs)
-        context = init_group(0, world, store)
+        context = init_group(0, world, store, cfg.worker_timeout_s)
         trainer = run_rank(cfg, run_dir, parts, context, state)
         ok = True
     finally:
@@ -222,7 +270,7 @@ def concurrent_jobs() -> int:
 def _app(cfg: DictConfig) -> None:
     run_dir = HydraConfig.get().runtime.output_dir
     try:
-        train(cfg, run_dir, concurrent_jobs())
+        train(cfg, run_dir, concurrent_jobs(), accepted=lambda: save_run_config(cfg, run_dir))
     except (ConfigError, InstantiationException) as err:
         cause = err.__cause__ if isinstance(err, InstantiationException) and err.__cause__ else err
         print(f"error: {cause}", file=sys.stderr)
@@ -233,6 +281,22 @@ def _app(cfg: DictConfig) -> None:
     except EvaluationError as err:
         print(f"error: {err}; {checkpoint_note(run_dir)}", file=sys.stderr)
         sys.exit(1)
+
+
+def save_run_config(cfg: DictConfig, run_dir: str) -> None:
+    """``.hydra/config.yaml``, ``hydra.yaml`` and ``overrides.yaml``, as Hydra writes them, once the run is
+    accepted (the config sets ``hydra.output_subdir: null``, so Hydra writes none of them before the app
+    runs and a refused command leaves the run directory as it was)."""
+    hydra_cfg = HydraConfig.get()
+    out = Path(run_dir) / ".hydra"
+    out.mkdir(parents=True, exist_ok=True)
+    files = {
+        "config.yaml": cfg,
+        "hydra.yaml": OmegaConf.create({"hydra": hydra_cfg}),
+        "overrides.yaml": OmegaConf.create(list(hydra_cfg.overrides.task)),
+    }
+    for name, node in files.items():
+        atomic_write(out / name, lambda p, node=node: OmegaConf.save(node, p))
 
 
 def checkpoint_note(run_dir: str) -> str:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import socket
 import time
 from dataclasses import dataclass
 from datetime import timedelta
@@ -54,13 +55,46 @@ class DistContext:
         return box[0]
 
 
+def error_key(ctx: DistContext, rank: int) -> str:
+    return f"{ctx.namespace}qe/error/{rank}"
+
+
+def report_failure(ctx: DistContext, err: BaseException) -> None:
+    """A failing rank's one-line reason, left in the store for rank 0 to name it by."""
+    try:
+        ctx.store.set(error_key(ctx, ctx.rank), f"{type(err).__name__}: {err}".splitlines()[0])
+    except RuntimeError:  # rank 0 (the store) is gone already
+        pass
+
+
+def silent_ranks(ctx: DistContext, key: str, generation: int, timeout_s: float | None) -> str:
+    """Which ranks did not deliver the results of ``key`` (each posts ``key/done/<rank>``), and why, in
+    words, for rank 0's one line."""
+    missing = [r for r in range(ctx.world) if not ctx.store.check([f"{key}/done/{r}"])]
+    if not missing:
+        return f"the process group failed at generation {generation}"
+    why = []
+    for r in missing:
+        if ctx.store.check([error_key(ctx, r)]):
+            reason = ctx.store.get(error_key(ctx, r)).decode()
+            why.append(f"worker rank {r} failed at generation {generation}: {reason}")
+        else:
+            wait = f" within worker_timeout_s={timeout_s:g}" if timeout_s is not None else ""
+            silent = f"worker rank {r} stopped answering at generation {generation}"
+            why.append(f"{silent} (killed or frozen: no result{wait})")
+    return "; ".join(why)
+
+
 def under_torchrun() -> bool:
     return "WORLD_SIZE" in os.environ and "RANK" in os.environ
 
 
-def init_group(rank: int | None = None, world: int | None = None, store=None) -> DistContext:
+def init_group(
+    rank: int | None = None, world: int | None = None, store=None, timeout_s: float | None = None
+) -> DistContext:
     """Join a gloo group: from torchrun's environment, or through ``store`` (``main_store`` /
-    ``worker_store``) as ``rank``."""
+    ``worker_store``) as ``rank``. A collective that waits longer than ``timeout_s`` on a silent rank
+    fails (gloo's default: 30 min)."""
     attempt = os.environ.get("TORCHELASTIC_RESTART_COUNT", "0")
     if not dist.is_initialized():
         if store is None:  # torchrun: its store outlives restarts, so each attempt gets its own keys
@@ -68,7 +102,8 @@ def init_group(rank: int | None = None, world: int | None = None, store=None) ->
             host, port = os.environ["MASTER_ADDR"], int(os.environ["MASTER_PORT"])
             base = dist.TCPStore(host, port, world, is_master=False, timeout=STARTUP_TIMEOUT)
             store = dist.PrefixStore(f"qe/attempt{attempt}/", base)
-        dist.init_process_group("gloo", store=store, rank=rank, world_size=world)
+        timeout = None if timeout_s is None else timedelta(seconds=timeout_s)
+        dist.init_process_group("gloo", store=store, rank=rank, world_size=world, timeout=timeout)
     store = dist.distributed_c10d._get_default_store()
     return DistContext(dist.get_rank(), dist.get_world_size(), store, f"attempt{attempt}/")
 
@@ -90,9 +125,21 @@ def worker_store(port: int, world: int) -> dist.TCPStore:
 
 
 def main_store(world: int) -> dist.TCPStore:
-    """Rank 0's store on a free loopback port (the OS picks it: no race with other runs)."""
+    """Rank 0's store on a free port (the OS picks it: no race with other runs), listening on loopback
+    alone: the socket is bound to 127.0.0.1 here and handed to the store, which would otherwise listen on
+    every interface."""
+    listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(128)
+    port = listener.getsockname()[1]
     return dist.TCPStore(
-        "127.0.0.1", 0, world, is_master=True, wait_for_workers=False, timeout=STARTUP_TIMEOUT
+        "127.0.0.1",
+        port,
+        world,
+        is_master=True,
+        wait_for_workers=False,
+        timeout=STARTUP_TIMEOUT,
+        master_listen_fd=listener.detach(),  # the store owns the socket from here on
     )
 
 

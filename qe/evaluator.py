@@ -11,7 +11,7 @@ import torch
 from torch import Tensor
 
 from . import stopping
-from .distributed import DistContext
+from .distributed import DistContext, silent_ranks
 from .es import Offspring
 from .evaluation import EpisodeError
 from .noise import NoiseTable
@@ -27,8 +27,14 @@ class EvaluationError(RuntimeError):
 class Evaluator:
     """Runs a task's jobs locally (``context`` None or of one rank) or across a process group."""
 
-    def __init__(self, task: Task, noise: NoiseTable, context: DistContext | None = None) -> None:
-        self.task, self.noise, self.context = task, noise, context
+    def __init__(
+        self,
+        task: Task,
+        noise: NoiseTable,
+        context: DistContext | None = None,
+        timeout_s: float | None = None,
+    ) -> None:
+        self.task, self.noise, self.context, self.timeout_s = task, noise, context, timeout_s
 
     def generation(
         self,
@@ -59,7 +65,7 @@ class Evaluator:
         jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
         key = f"{self.context.namespace if self.context else ''}g{generation}{tag}"  # the work counter's key
         try:
-            ev = self.run(jobs, key)
+            ev = self.run(jobs, key, generation)
         except EpisodeError as err:
             who = f"offspring {err.job}" if err.job < p else f"centre episode {err.job - p}"
             raise EvaluationError(
@@ -75,16 +81,17 @@ class Evaluator:
         alone = Offspring(center.detach().clone(), 1.0, none, torch.zeros(0), none)
         return self.generation(alone, seed, generation, episodes, tag=tag)[1]
 
-    def run(self, jobs: Jobs, key: str) -> Evaluation:
+    def run(self, jobs: Jobs, key: str, generation: int) -> Evaluation:
         ctx = self.context
         if ctx is None or ctx.world == 1:
             return assemble([self.task.evaluate(jobs, LocalWork(jobs.total))], jobs.total)
         work = StoreWork(ctx.store, key, jobs.total)
         part = self.task.evaluate(jobs, work)
         ctx.bytes_sent += work.bytes_sent
+        ctx.store.set(f"{key}/done/{ctx.rank}", "1")
         try:
             parts = ctx.all_gather(part)
-        except RuntimeError:
+        except RuntimeError as err:
             stopping.check()  # a stop signal reached the other ranks too, and they left the gather
-            raise
+            raise EvaluationError(silent_ranks(ctx, key, generation, self.timeout_s)) from err
         return assemble(parts, jobs.total)

@@ -2,12 +2,16 @@
 
 Every file is written to a temporary name and renamed, so a process killed while writing leaves the
 previous version; metrics.jsonl is appended a line at a time, and a line cut short by a kill is ignored
-on reading and dropped when the run resumes. The last few checkpoints are kept as hard links under
-``checkpoints/`` (no extra bytes), and loading falls back to them if the newest cannot be read.
+on reading; the checkpoint carries the rows it covers, and a resume rewrites metrics.jsonl from them, so
+no row is lost or doubled whatever was cut short. The last few checkpoints are kept as hard links under
+``checkpoints/`` (no extra bytes), and loading falls back to them if the newest cannot be read. A live
+run holds ``run.lock`` (an OS lock, released however the process ends), so a second run in the same
+directory is refused and a killed run's lock is taken over.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 from pathlib import Path
@@ -17,6 +21,38 @@ import torch
 
 METRICS = "metrics.jsonl"
 CHECKPOINT = "checkpoint.pt"
+LOCK = "run.lock"
+
+
+class DirectoryInUse(RuntimeError):
+    """Another live process holds the run directory's lock."""
+
+    def __init__(self, directory: Path, pid: str) -> None:
+        self.directory, self.pid = directory, pid
+        super().__init__(f"{directory} is in use by a live run (pid {pid})")
+
+
+class RunLock:
+    """The run directory's lock, held until ``release`` or the end of the process."""
+
+    def __init__(self, path: Path) -> None:
+        self.file = open(path, "a+")  # noqa: SIM115 (held open: the OS lock lives as long as the file)
+        try:
+            fcntl.flock(self.file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.file.seek(0)
+            pid = self.file.read().strip() or "unknown"
+            self.file.close()
+            raise DirectoryInUse(path.parent, pid) from None
+        self.file.seek(0)
+        self.file.truncate()
+        self.file.write(f"{os.getpid()}\n")
+        self.file.flush()
+
+    def release(self) -> None:
+        if not self.file.closed:
+            fcntl.flock(self.file.fileno(), fcntl.LOCK_UN)
+            self.file.close()
 
 
 def atomic_write(path: Path, write) -> None:
@@ -39,6 +75,14 @@ class RunOutputs:
         self.checkpoint_path = self.dir / CHECKPOINT
         self.checkpoints_dir = self.dir / "checkpoints"
         self.keep_checkpoints = int(keep_checkpoints)
+        self.loaded_from: Path | None = None  # the file ``load_checkpoint`` read
+
+    def lock(self) -> RunLock:
+        """Take the directory for this process (``DirectoryInUse`` if a live run holds it)."""
+        return RunLock(self.dir / LOCK)
+
+    def holds_metrics(self) -> bool:
+        return self.metrics_path.exists() and self.metrics_path.stat().st_size > 0
 
     def append_metrics(self, row: dict) -> None:
         with open(self.metrics_path, "a") as f:
@@ -59,10 +103,13 @@ class RunOutputs:
                 pass
         return rows
 
-    def truncate_metrics(self, generations: int) -> None:
-        """Keep the rows of generations < ``generations`` (on resume, drop rows past the checkpoint)."""
-        rows = [r for r in self.read_metrics() if r["generation"] < generations]
+    def write_metrics(self, rows: list[dict]) -> None:
+        """metrics.jsonl holding exactly ``rows`` (on resume: the rows the checkpoint covers)."""
         atomic_write(self.metrics_path, lambda p: p.write_text("".join(json.dumps(r) + "\n" for r in rows)))
+
+    def truncate_metrics(self, generations: int) -> None:
+        """Keep the rows of generations < ``generations`` (resuming a checkpoint that carries no rows)."""
+        self.write_metrics([r for r in self.read_metrics() if r["generation"] < generations])
 
     def save_population(self, generation: int, arrays: dict[str, torch.Tensor]) -> Path:
         self.population_dir.mkdir(exist_ok=True)
@@ -99,7 +146,9 @@ class RunOutputs:
         for path in candidates:
             if path.exists():
                 try:
-                    return torch.load(path, weights_only=False)
+                    state = torch.load(path, weights_only=True)  # tensors and plain containers only
                 except Exception:  # noqa: BLE001  (a damaged file: try the one before)
                     continue
+                self.loaded_from = path
+                return state
         return None

@@ -36,7 +36,7 @@ def render_policy(run: Path, out: Path, seed: int = 0, frame_every: int = 10, ma
     cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
     if "id" not in cfg.env:
         raise SystemExit(f"error: env {cfg.env.name!r} has no gymnasium id to render (robot and gym envs do)")
-    state = torch.load(ckpt_path, weights_only=False)
+    state = torch.load(ckpt_path, weights_only=True)
     cfg.env.task.batch_size = 1  # the policy and its sizes, without the run's env slots
     task = instantiate(cfg.env.task)
     task.load_state_dict(task_state(state))

@@ -19,7 +19,7 @@ from . import stopping
 from .distributed import DistContext
 from .es import MirroredES
 from .evaluation import valid_mask
-from .evaluator import Evaluator
+from .evaluator import EvaluationError, Evaluator
 from .loggers import LocalLogger, Logger
 from .meta import MetaPopulation, agents_state
 from .outputs import RunOutputs
@@ -57,8 +57,8 @@ class Trainer:
 
     Its checkpoint (``state_dict``) is composed of its parts' states: each agent's centre μ and optimizer
     (one agent unless ``agents`` > 1), the task's (observation statistics), the selection's (objectives
-    and ranker), the logger's, and the seed, method and agent count that define the run (a resume
-    compares them).
+    and ranker), the logger's, the metrics rows it covers, and the run's ``identity`` (the config keys
+    that define it: a resume compares them).
     """
 
     def __init__(
@@ -76,12 +76,14 @@ class Trainer:
         logger: Logger | None = None,
         context: DistContext | None = None,
         agents: int = 1,
+        identity: dict | None = None,
+        worker_timeout_s: float | None = None,
     ) -> None:
         self.task, self.selection, self.es = task, selection, es
         self.outputs = outputs
         self.context = context
         self.is_main = context is None or context.is_main
-        self.evaluator = Evaluator(task, es.noise, context)
+        self.evaluator = Evaluator(task, es.noise, context, worker_timeout_s)
         self.seed, self.generations = int(seed), int(generations)
         self.center_episodes, self.population_every = int(center_episodes), int(population_every)
         self.progress = progress and self.is_main
@@ -90,9 +92,11 @@ class Trainer:
         self.meta = MetaPopulation.create(
             agents, task.init_params, make_optimizer, self.seed, selection.objectives
         )
+        self.identity = identity or {}
         self.generation = 0
         self.env_steps = 0
         self.wall_s = 0.0
+        self.rows: list[dict] = []  # every generation's metrics row so far
         self.last: Evaluation | None = None
 
     @property
@@ -110,9 +114,10 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             "seed": self.seed,
             "method": self.selection.describe(),
-            "agent_count": self.meta.size,
+            "config": dict(self.identity),
             "selection": self.selection.state_dict(),
             "logger": self.logger.state_dict(),
+            "metrics": list(self.rows),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -125,6 +130,7 @@ class Trainer:
             state["env_steps"],
             state["wall_s"],
         )
+        self.rows = list(state.get("metrics", []))
         torch.set_rng_state(state["torch_rng"])
 
     def step(self) -> dict:
@@ -141,6 +147,11 @@ class Trainer:
         else:  # the chosen agent's centre was measured when it was created or last updated
             ev, _ = self.evaluator.generation(offspring, self.seed, g, 0)
             center_ev = agent.measured
+        if not bool(valid_mask(ev).any()):
+            raise EvaluationError(
+                f"every one of the {ev.fitness.numel()} offspring of generation {g} is invalid (non-finite "
+                "physics): the run stops here, its last checkpoint kept"
+            )
         utilities = self.selection.utilities(ev, g)
         grad = self.es.gradient(offspring, utilities)
         self.es.step(agent.optimizer, agent.center, grad)
@@ -206,6 +217,7 @@ class Trainer:
             row = self.step()
             g = row["generation"]
             rows.append(row)
+            self.rows.append(row)
             bar.update(1)
             if not self.is_main:
                 continue

@@ -8,10 +8,11 @@ import subprocess
 import sys
 from datetime import timedelta
 
+import pytest
 import torch
 from torch.distributed import TCPStore
 
-from qe.distributed import DistContext
+from qe.distributed import DistContext, main_store
 from qe.meta import best_center
 from qe.work import LocalWork, StoreWork
 
@@ -150,3 +151,26 @@ def test_parallel_sweep_jobs_share_the_cores():
     assert [jobs_at_once(n, 16) for n in (None, 1, 4, -1, -2, -40)] == [1, 1, 4, 16, 15, 1]
     assert resolve_workers("auto", concurrent_jobs=jobs_at_once(2, 2)) == max(1, resolve_workers("auto") // 2)
     assert resolve_workers(3, concurrent_jobs=8) == 3
+
+
+def non_loopback_address() -> str | None:
+    """This machine's address on its outgoing interface (no packet is sent), or None without one."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect(("192.0.2.1", 9))
+        except OSError:
+            return None
+        address = probe.getsockname()[0]
+    return None if address.startswith("127.") else address
+
+
+def test_the_local_store_listens_on_loopback_alone():
+    store = main_store(2)
+    with socket.create_connection(("127.0.0.1", store.port), timeout=2):
+        pass  # loopback reaches it
+    address = non_loopback_address()
+    if address is None:
+        pytest.skip("this machine has no non-loopback address to try")
+    with socket.socket() as s, pytest.raises(ConnectionRefusedError):
+        s.settimeout(2)
+        s.connect((address, store.port))

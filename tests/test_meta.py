@@ -127,7 +127,7 @@ def test_a_meta_population_run_is_the_same_with_two_workers_and_across_a_resume(
 def test_a_resume_with_another_agent_count_is_refused(compose_cfg, tmp_path):
     train(compose_cfg(*NS, "generations=1"), str(tmp_path))
     before = RunOutputs(tmp_path).read_metrics()
-    with pytest.raises(ConfigError, match="agent_count 3 there, 2 here"):
+    with pytest.raises(ConfigError, match="objective.agents 3 there, 2 here"):
         train(compose_cfg(*NS, "generations=2", "objective.agents=2"), str(tmp_path))
     assert RunOutputs(tmp_path).read_metrics() == before
 

@@ -1,5 +1,6 @@
 """Faults injected into real runs: signals, killed processes, bad physics, exact resume."""
 
+import contextlib
 import json
 import os
 import signal
@@ -150,15 +151,57 @@ def test_invalid_offspring_get_the_lowest_utility_and_do_not_disturb_the_others(
     assert torch.equal(u[~invalid], alone.double()) and (u[invalid] == alone.min()).all()
 
 
-def test_an_env_that_raises_is_named_with_generation_offspring_and_seed(tmp_path):
-    out = run_cli("objective=es", *FAST, "population=40", *faulty("raise_"), f"hydra.run.dir={tmp_path}")
+@pytest.mark.parametrize("workers", [1, 2])
+def test_an_env_that_raises_is_named_with_generation_offspring_and_seed(tmp_path, workers):
+    out = run_cli(
+        "objective=es",
+        *FAST,
+        "population=40",
+        f"workers={workers}",
+        *faulty("raise_"),
+        f"hydra.run.dir={tmp_path}",
+    )
     assert out.returncode == 1 and "Traceback" not in out.stderr
-    line = out.stderr.strip().splitlines()[-1]
+    (line,) = out.stderr.strip().splitlines()  # one line, whichever rank met the fault
     assert "env tests.faulty_envs:qe_test/Point-raise_-v0 raised RuntimeError: injected fault" in line
     assert "at generation 0, offspring " in line and "(episode seed " in line
     seed = int(line.split("(episode seed ")[1].split(")")[0])
     assert seed % 5 == 0
     assert RunOutputs(tmp_path).load_checkpoint()["generation"] == 0  # the last checkpoint is intact
+
+
+def children(parent: int) -> list[int]:
+    """The processes whose parent is ``parent`` (read from /proc)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                if int(f.read().rsplit(")", 1)[1].split()[1]) == parent:
+                    found.append(int(entry))
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+@pytest.mark.parametrize("sig", [signal.SIGSTOP, signal.SIGKILL])
+def test_a_frozen_or_killed_worker_ends_the_run_naming_it(tmp_path, sig):
+    proc = start(
+        *SLOW_ENOUGH, "generations=200", "workers=2", "worker_timeout_s=5", f"hydra.run.dir={tmp_path}"
+    )
+    wait_for_rows(tmp_path, 2, proc)
+    (worker,) = [
+        pid for pid in children(proc.pid) if b"spawn_main" in open(f"/proc/{pid}/cmdline", "rb").read()
+    ]
+    os.kill(worker, sig)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):  # the run kills its workers as it ends
+            os.kill(worker, signal.SIGKILL)
+    lines = [line for line in err.strip().splitlines() if line.startswith("error:")]
+    assert proc.returncode == 1 and len(lines) == 1, err
+    assert "worker rank 1 stopped answering at generation " in lines[0]
+    assert RunOutputs(tmp_path).load_checkpoint()["generation"] >= 2  # the checkpoint is kept
 
 
 def rank_pids(parent: int, rank: int) -> list[int]:
@@ -192,6 +235,6 @@ def test_a_worker_killed_under_torchrun_restarts_from_the_checkpoint(tmp_path, u
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     assert "failed (exitcode: -9) local_rank: 1" in err
-    assert "resumed from" in (tmp_path / "cli.log").read_text()
+    assert "resuming from" in (tmp_path / "cli.log").read_text()
     rows, center = outcome(tmp_path)
     assert rows == undisturbed[0] and torch.equal(center, undisturbed[1])

@@ -24,7 +24,9 @@ def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):
     trainer = train(cfg, str(tmp_path))
     state = RunOutputs(tmp_path).load_checkpoint()
     assert state["generation"] == 3 and state["seed"] == 0
-    assert state["agent_count"] == 1 and torch.equal(state["agents"][0]["center"], trainer.center)
+    assert state["config"]["objective.agents"] == 1 and torch.equal(
+        state["agents"][0]["center"], trainer.center
+    )
     assert state["method"] == {
         "objectives": {"fitness": "tests.stateful_objectives.ArchiveBonus"},
         "ranker": "qe.rankers.scalar.ScalarRanker",
@@ -70,7 +72,7 @@ def test_without_the_objectives_state_the_resumed_run_differs(compose_cfg, tmp_p
     "override, message",
     [
         ("seed=1", "seed 0 there, 1 here"),
-        ("objective=quality_evolvability", "'ranker': 'qe.rankers.scalar.ScalarRanker'"),
+        ("objective=quality_evolvability", "objective.name 'es' there, 'quality_evolvability' here"),
     ],
 )
 def test_a_resume_of_another_seed_or_method_is_refused(compose_cfg, tmp_path, override, message):

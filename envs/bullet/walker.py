@@ -48,6 +48,7 @@ class WalkerEnv(gym.Env):
         self.render_mode = render_mode
         self._p = BulletClient(connection_mode=pybullet.DIRECT)
         self._build()
+        self._tainted = False  # the world's state went non-finite: rebuilt at the next reset
         n_j, n_f = len(self.joints), len(self.feet)
         obs_dim = 8 + 2 * n_j + n_f + (2 if directional else 0)
         self.observation_space = gym.spaces.Box(-5.0, 5.0, (obs_dim,), np.float32)
@@ -116,6 +117,11 @@ class WalkerEnv(gym.Env):
     # -- the gymnasium API ------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if self._tainted:  # restoreState leaves the solver's caches non-finite: a fresh world instead
+            self._p.disconnect()
+            self._p = BulletClient(connection_mode=pybullet.DIRECT)
+            self._build()
+            self._tainted = False
         p = self._p
         p.restoreState(self._state)
         for j, q in zip(self.joints, self.np_random.uniform(-0.1, 0.1, len(self.joints)), strict=True):
@@ -136,6 +142,7 @@ class WalkerEnv(gym.Env):
         self._step_simulation()
         self._t += 1
         obs, finite = self._observe()
+        self._tainted |= not finite
         fallen = self._xyz[2] <= self.spec_robot.fall_z
         terminated = (not finite) or (self.terminate_on_fall and fallen)
         truncated = (not terminated) and self._t >= self.max_steps

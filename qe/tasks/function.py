@@ -68,6 +68,12 @@ class FunctionTask(Task):
             raise ValueError(
                 f"function {self.fn_name} returned bc of shape {tuple(out['bc'].shape)}, expected ({n}, d)"
             )
+        for key, value in out.items():
+            if key not in ("fitness", "bc") and (value.ndim == 0 or value.shape[0] != n):
+                raise ValueError(
+                    f"function {self.fn_name} returned {key!r} of shape {tuple(value.shape)}, "
+                    f"expected ({n},) or ({n}, ...): one value per parameter vector"
+                )
         return out
 
     def evaluate(self, jobs: Jobs, work) -> Evaluation:

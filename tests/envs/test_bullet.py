@@ -129,6 +129,15 @@ def test_seeded_episodes_repeat_exactly(robot):
     assert not np.array_equal(first[:20], episode(env, 7)[:20])
 
 
+@pytest.mark.parametrize("robot", ["ant", "humanoid"])
+def test_after_a_non_finite_episode_the_next_equals_a_fresh_worlds(robot):
+    env = WalkerEnv(robot)
+    env.reset(seed=1)
+    _, _, terminated, _, info = env.step(np.full(env.action_space.shape, np.nan))  # the physics blows up
+    assert info["non_finite"] and terminated
+    assert np.array_equal(episode(env, 123), episode(WalkerEnv(robot), 123))
+
+
 def test_episode_is_the_same_in_another_process():
     import subprocess
     import sys
