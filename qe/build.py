@@ -121,7 +121,7 @@ VALUES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("center_episodes", at_least(1), "an integer >= 1 (the centre's episodes give center_fitness)"),
     ("workers", lambda v: v == "auto" or at_least(1)(v), "auto or an integer >= 1"),
     ("worker_timeout_s", positive, "a finite number of seconds > 0"),
-    ("resume", lambda v: v in ("auto", True, False), "auto, true or false"),
+    ("resume", lambda v: v == "auto" or isinstance(v, bool), "auto, true or false"),
     ("noise.size", at_least(1), "an integer >= 1"),
     ("noise.seed", is_int, "an integer"),
     ("obs_norm.clip", positive, "a finite number > 0"),

@@ -76,9 +76,7 @@ def run_rank(
     if state is not None:
         trainer.load_state_dict(state)
         if main:
-            if (
-                "metrics" in state
-            ):  # the rows the checkpoint covers, whatever the file lost or holds past them
+            if "metrics" in state:  # the rows it covers, whatever the file lost or holds past them
                 outputs.write_metrics(trainer.rows)
             else:  # a checkpoint from before checkpoints carried their rows
                 outputs.truncate_metrics(trainer.generation)
@@ -109,8 +107,6 @@ def check_resume(cfg: DictConfig, outputs: RunOutputs, parts: RunParts) -> dict 
     is a checkpoint of another run (its identity, ``qe.identity``, differs from this config's: the message
     names the keys). Reads only. Returns the checkpoint to resume from."""
     mode, found, rows = str(cfg.resume).lower(), outputs.has_checkpoint(), outputs.holds_metrics()
-    if mode not in ("auto", "true", "false"):
-        raise ConfigError(f"resume={cfg.resume!r}; choose one of auto, true, false")
     if mode == "false" and (found or rows):
         raise ConfigError(
             f"{outputs.dir} already holds a run; continue it with resume=auto or resume=true, "

@@ -136,7 +136,7 @@ def test_a_resume_with_another_agent_count_is_refused(compose_cfg, tmp_path):
     "override, message",
     [
         ("objective.agents=3", "objective: objective.agents=3 chooses agents by novelty"),
-        ("objective.agents=0", "objective: objective.agents must be an integer >= 1, got 0"),
+        ("objective.agents=0", "objective.agents=0 is not allowed; it must be an integer >= 1"),
     ],
 )
 def test_bad_agent_counts_are_one_line_exit_2(tmp_path, override, message):

@@ -10,6 +10,8 @@ import sys
 
 import pytest
 
+from qe.build import ConfigError, build
+from qe.cli import train
 from qe.outputs import RunOutputs
 
 from .conftest import FAST, ROOT, run_cli
@@ -51,10 +53,14 @@ def refused(run_dir, *overrides):
     return lines[0]
 
 
+def test_a_resume_with_another_seed_is_one_line_and_changes_no_file_hydra_included(run_dir):
+    line = refused(run_dir, "generations=5", "seed=1")
+    assert "holds another run (seed 0 there, 1 here)" in line
+
+
 @pytest.mark.parametrize(
     "override, named",
     [
-        ("seed=1", "seed 0 there, 1 here"),
         ("population=100", "population 64 there, 100 here"),
         ("env=point", "env.name 'deceptive_point' there, 'point' here"),
         ("objective=quality_evolvability", "objective.name 'es' there, 'quality_evolvability' here"),
@@ -63,9 +69,11 @@ def refused(run_dir, *overrides):
         ("env=directional_point", "env.name 'deceptive_point' there, 'directional_point' here"),
     ],
 )
-def test_a_resume_with_another_config_is_refused_and_changes_no_file(run_dir, override, named):
-    line = refused(run_dir, "generations=5", override)
-    assert "holds another run" in line and named in line
+def test_a_resume_with_another_config_is_refused_and_changes_no_file(compose_cfg, run_dir, override, named):
+    before = snapshot(run_dir)
+    with pytest.raises(ConfigError, match="holds another run") as refusal:
+        train(compose_cfg(*BASE, "generations=5", override), str(run_dir))
+    assert named in str(refusal.value) and snapshot(run_dir) == before
 
 
 def test_what_may_change_on_resume_does(run_dir):
@@ -159,11 +167,16 @@ BAD = [
 
 
 @pytest.mark.parametrize("override, message", BAD)
-def test_a_bad_value_is_one_line_and_exit_2_before_any_work(tmp_path, override, message):
+def test_a_bad_value_is_refused_before_anything_is_built(compose_cfg, override, message):
+    with pytest.raises(ConfigError) as refusal:
+        build(compose_cfg(*BASE, override))
+    assert message in str(refusal.value)
+
+
+@pytest.mark.parametrize("override", ["sigma=nan", "+foo=1", "workers=abc"])
+def test_a_bad_value_is_one_line_and_exit_2_before_any_work(tmp_path, override):
     out = run_cli(*BASE, override, f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 2 and out.stderr.strip() == f"error: {message}" or message in out.stderr, (
-        out.stderr
-    )
+    assert out.returncode == 2 and out.stderr.startswith("error: "), out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
     assert not {"metrics.jsonl", "checkpoint.pt", ".hydra"} & set(os.listdir(tmp_path))
 

@@ -119,8 +119,8 @@ def test_function_task_from_the_command_line_improves_fitness(tmp_path):
     "override, message",
     [
         ("population=7", "population must be even with mirrored sampling, got 7"),
-        ("sigma=0", "sigma must be > 0, got 0"),
-        ("optimizer.lr=-1", "optimizer.lr must be > 0, got -1"),
+        ("sigma=0", "sigma=0 is not allowed; it must be a finite number > 0"),
+        ("optimizer.lr=-1", "optimizer.lr=-1 is not allowed; it must be a finite number > 0"),
         ("env.fn=nowhere.module:fn", "cannot import module 'nowhere.module'"),
         ("env.fn=tests.faults:wrong_fitness_shape", "returned fitness of shape (2, 1), expected (2,)"),
         ("env.fn=tests.faults:no_bc", "must return a dict with 'fitness' and 'bc'"),
