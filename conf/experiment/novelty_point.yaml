@@ -1,0 +1,21 @@
+# @package _global_
+# Novelty beside evolvability on the deceptive point robot (docs/results.md, issue 13): ES, QE-ES and
+# Conti et al.'s NS-ES, NSR-ES and NSRA-ES (M = 5 agents each) × 10 seeds at the laptop scale (P = 1,000,
+# 200 generations, σ 0.02), the settings of the ES / QE-ES precondition study. 50 runs, about an hour on
+# 2 cores with
+#   python train.py -m +experiment=novelty_point hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/novelty_point
+#   python -m qe.report multirun/novelty_point
+# (the quality-novelty variants are one override away: objective=quality_novelty,quality_evolvability_novelty).
+defaults:
+  - override /env: deceptive_point
+  - override /scale: laptop
+  - override /logger: local
+progress: false
+env:
+  task:
+    batch_size: 1005      # P + 5 centre episodes in one wave (one worker per job); changes the speed only
+hydra:
+  sweeper:
+    params:
+      objective: es,quality_evolvability,novelty,novelty_fitness,novelty_fitness_adaptive
+      seed: range(10)
