@@ -125,11 +125,10 @@ def check_resume(cfg: DictConfig, outputs: RunOutputs, parts: RunParts) -> dict 
         )
     if "config" in state:
         differ = differences(state["config"], run_identity(cfg))
-    else:  # a checkpoint from before checkpoints carried the run's identity
+    else:  # a checkpoint from before checkpoints carried the run's identity: its seed and method
         ours = {"seed": int(cfg.seed), "method": parts.selection.describe()}
-        differ = differences(
-            {k: state[k] for k in ours if k in state}, {k: ours[k] for k in ours if k in state}
-        )
+        held = {k: state[k] for k in ours if k in state}
+        differ = differences(held, {k: ours[k] for k in held})
     if differ:
         raise ConfigError(
             f"{outputs.dir} holds another run ({'; '.join(differ)}); resume it with its own config, "

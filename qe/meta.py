@@ -138,5 +138,9 @@ def best_center(checkpoint: dict) -> Tensor:
     agents = agents_state(checkpoint)
     if len(agents) == 1:
         return agents[0]["center"]
-    fitness = [float(a["measured"]["fitness"].nanmean()) for a in agents]
-    return agents[max(range(len(agents)), key=lambda m: fitness[m])]["center"]
+    fitness = [
+        -float("inf") if a["measured"] is None else float(a["measured"]["fitness"].nanmean()) for a in agents
+    ]
+    return agents[max(range(len(agents)), key=lambda m: fitness[m])][
+        "center"
+    ]  # the first, before any is measured

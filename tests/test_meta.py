@@ -93,6 +93,9 @@ def test_best_center_is_the_agent_measured_fittest():
     meta.agents[1].measured = measured([[0.0, 2.0]], [5.0])
     meta.agents[1].center += 1.0
     assert torch.equal(best_center({"agents": meta.state_dict()}), meta.agents[1].center)
+    for agent in meta.agents:  # a checkpoint of generation 0, written before any centre was measured
+        agent.measured = None
+    assert torch.equal(best_center({"agents": meta.state_dict()}), meta.agents[0].center)
 
 
 def test_each_generation_updates_only_the_chosen_agent(compose_cfg, tmp_path):
