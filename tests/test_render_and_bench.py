@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from PIL import Image
 
 from qe.bench.env import main as bench_env
@@ -62,7 +63,8 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
         "reset_ms",
     ):
         assert r[key] > 0
-    assert r["ratio_env"] == round(r["env_steps_per_s"] / r["bare_steps_per_s"], 3)
+    # The rates are printed rounded to 0.1 and the ratio from the unrounded rates, so they agree to 1e-3.
+    assert r["ratio_env"] == pytest.approx(r["env_steps_per_s"] / r["bare_steps_per_s"], abs=1e-3)
 
 
 def test_throughput_benchmark_reports_every_figure(capsys):
@@ -74,11 +76,12 @@ def test_throughput_benchmark_reports_every_figure(capsys):
     required = ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen")
     for key in (*required, "ratio_1w_batch_2"):
         assert results[key] > 0
-    assert results["ratio_1w"] == round(
-        results["train_1w_steps_per_s"] / results["bare_1core_steps_per_s"], 3
+    # Ratios come from the unrounded rates, the printed rates are rounded to 0.1: they agree to 1e-3.
+    assert results["ratio_1w"] == pytest.approx(
+        results["train_1w_steps_per_s"] / results["bare_1core_steps_per_s"], abs=1e-3
     )
-    assert results["ratio_1w_vs_interleaved_worlds"] == round(
-        results["train_1w_steps_per_s"] / results["bare_1core_4_worlds_steps_per_s"], 3
+    assert results["ratio_1w_vs_interleaved_worlds"] == pytest.approx(
+        results["train_1w_steps_per_s"] / results["bare_1core_4_worlds_steps_per_s"], abs=1e-3
     )
 
 
