@@ -9,6 +9,7 @@ import torch
 from torch import Tensor
 
 ACTIVATIONS = {"tanh": torch.tanh, "relu": torch.relu}
+IN_PLACE = {"tanh": torch.Tensor.tanh_, "relu": torch.Tensor.relu_}
 
 
 class MLPPolicy:
@@ -73,3 +74,46 @@ class MLPPolicy:
         return h.squeeze(1)
 
     __call__ = forward
+
+    def bind(self, params: Tensor) -> BoundPolicy:
+        """The K policies of the (K, num_params) buffer ``params`` as a ``BoundPolicy`` (see there)."""
+        return BoundPolicy(self, params)
+
+
+class BoundPolicy:
+    """``MLPPolicy.forward`` for a fixed (K, num_params) buffer, for the rollout loop's every step.
+
+    The per-layer weight (K, in, out) and bias (K, 1, out) views of ``params`` and the activations are
+    made once, so a step is one ``baddbmm`` into a preallocated buffer and an in-place activation per
+    layer: the same kernels as ``forward`` (bit-identical actions) without its ~20 small tensor ops.
+    Writing new rows into ``params`` changes the policies the views see. ``step()`` reads the
+    observations from ``input`` (K, 1, obs_dim) and writes the actions into ``actions`` (K, act_dim).
+    """
+
+    def __init__(self, policy: MLPPolicy, params: Tensor) -> None:
+        k = params.shape[0]
+        self.params = params
+        self.input = torch.empty(k, 1, policy.obs_dim, dtype=params.dtype)
+        self.layers = []
+        for w_off, n_in, n_out, b_off in policy.layers:
+            w = params[:, w_off:b_off].view(k, n_in, n_out)
+            b = params[:, b_off : b_off + n_out].view(k, 1, n_out)
+            self.layers.append((w, b, torch.empty(k, 1, n_out, dtype=params.dtype)))
+        self._act = IN_PLACE[policy.activation]
+        self.actions = self.layers[-1][2].view(k, policy.act_dim)
+
+    def step(self) -> Tensor:
+        """Actions (K, act_dim) for the observations in ``input``."""
+        h = self.input
+        last = len(self.layers) - 1
+        for i, (w, b, out) in enumerate(self.layers):
+            torch.baddbmm(b, h, w, out=out)
+            if i < last:
+                self._act(out)
+            h = out
+        return self.actions
+
+    def __call__(self, obs: Tensor) -> Tensor:
+        """Actions (K, act_dim) for observations (K, obs_dim), written into ``actions``."""
+        self.input.view(obs.shape).copy_(obs)
+        return self.step()

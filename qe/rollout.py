@@ -9,10 +9,12 @@ its observation sums are returned per job.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
+import numpy as np
 import torch
-from tensordict import TensorDict
+from tensordict import TensorDict, TensorDictBase
 from torch import Tensor
 from torchrl.envs import EnvBase
 
@@ -36,8 +38,41 @@ def reset_slots(env: EnvBase, mask: Tensor, seeds: Tensor, current: TensorDict |
         {"_reset": mask.reshape(k, 1), "episode_seed": seeds.reshape(k)}, batch_size=env.batch_size
     )
     for key in ("done", "terminated", "truncated"):
-        td[key] = current[key] if current is not None else torch.zeros(k, 1, dtype=torch.bool)
+        td[key] = current[key].clone() if current is not None else torch.zeros(k, 1, dtype=torch.bool)
     return env.reset(td)
+
+
+class DirectStep:
+    """``env.step`` without ``EnvBase.step``'s per-call work, as TorchRL's own ``SerialEnv`` and
+    ``TransformedEnv`` step their inner envs: ``env._step(td)`` returns the next state directly.
+
+    What ``EnvBase.step`` adds is skipped because the loop never uses it (a partial-step ``_step`` mask,
+    a preset ``next``, the shape assertion of a TensorDict it built with the env's batch size), except
+    ``_step_proc_data`` (reward reshaped to its spec, missing done keys filled, type checks): it runs on
+    the first step, and on every later one only if it changed that first output or the env runs type
+    checks. An env that overrides ``step`` itself is stepped through it.
+    """
+
+    def __init__(self, env: EnvBase) -> None:
+        self.env = env
+        self.complete: bool | None = None  # whether _step's own output needs no completion
+        self.keys = (*env.done_keys, *env.reward_keys)
+        self.own_step = type(env).step is not EnvBase.step
+
+    def __call__(self, td: TensorDictBase) -> TensorDictBase:
+        env = self.env
+        if self.own_step:
+            return env.step(td).get("next")
+        out = env._step(td)
+        if self.complete:
+            return out
+        if self.complete is False:
+            return env._step_proc_data(out)
+        before = [out.get(key, None) for key in self.keys]
+        out = env._step_proc_data(out)
+        same = all(b is not None and out.get(key) is b for key, b in zip(self.keys, before, strict=True))
+        self.complete = same and not env.run_type_checks
+        return out
 
 
 def stream_episodes(
@@ -53,85 +88,139 @@ def stream_episodes(
     name: str = "env",
 ) -> Evaluation:
     """Run the jobs ``work`` hands out, K at a time, refilling slots as episodes end. ``name`` names the
-    env in the ``EpisodeError`` raised if it fails."""
+    env in the ``EpisodeError`` raised if it fails.
+
+    The step costs the physics and one batched policy forward plus a few µs: the per-slot bookkeeping
+    is in numpy and touched only when an episode ends, the normalised observations and the actions are
+    written into buffers made once, the env is stepped with ``DirectStep``, and an env that offers it
+    (``reuse_outputs``, as ``BatchedGymEnv``) hands back the same output TensorDict every step, since
+    the loop copies whatever it keeps.
+    """
     k = 1 if env.batch_size == torch.Size([]) else env.batch_size[0]
-    shape, keys = env.batch_size, (*RESULT_KEYS, *extra_keys)
-    slot_job = torch.full((k,), -1, dtype=torch.int64)
-    slot_steps = torch.zeros(k, dtype=torch.int64)
+    keys = (*RESULT_KEYS, *extra_keys)
+    t = 0  # steps taken so far; a slot's episode has taken t - slot_start[slot]
+    slot_job = np.full(k, -1, dtype=np.int64)
+    slot_start = np.zeros(k, dtype=np.int64)
+    active = np.zeros(k, dtype=bool)
+    invalid = np.zeros(k, dtype=bool)  # the slot's episode met a non-finite observation
+    recording = np.zeros(k, dtype=bool)  # the slot's episode records its observations
+    n_active = n_recording = 0
+    job_records = jobs.record.numpy()
     params = torch.zeros(k, policy.num_params)
+    forward = policy.bind(params)
     obs_sum = torch.zeros(k, policy.obs_dim, dtype=torch.float64)
     obs_sumsq = torch.zeros_like(obs_sum)
-    invalid = torch.zeros(k, dtype=torch.bool)  # the slot's episode met a non-finite observation
     out: dict[str, list[Tensor]] = {key: [] for key in (*keys, "index", "length", "invalid")}
     rec: dict[str, list[Tensor]] = {key: [] for key in ("index", "sum", "sumsq", "count")}
 
-    def fill(free: Tensor) -> Tensor:
+    def fill(free: np.ndarray) -> np.ndarray:
         """Give the free slots new jobs; returns the slots that got one."""
-        new = work.take(int(free.numel()))
+        nonlocal n_active, n_recording
+        new = work.take(len(free))
         slots = free[: new.numel()]
-        slot_job[free] = -1
-        if new.numel():
-            slot_job[slots] = new
-            slot_steps[slots] = 0
-            invalid[slots] = False
-            params[slots] = jobs.params(new).to(params.dtype)
-            obs_sum[slots] = 0.0
-            obs_sumsq[slots] = 0.0
+        slot_job[free], active[free], recording[free] = -1, False, False
+        if len(slots):
+            numbers, rows = new.numpy(), torch.from_numpy(slots)
+            slot_job[slots], active[slots], slot_start[slots] = numbers, True, t
+            invalid[slots], recording[slots] = False, job_records[numbers]
+            params[rows] = jobs.params(new).to(params.dtype)
+            obs_sum[rows] = 0.0
+            obs_sumsq[rows] = 0.0
+        n_active, n_recording = int(active.sum()), int(recording.sum())
         return slots
 
-    slots = fill(torch.arange(k))
-    if slots.numel() == 0:
-        return EMPTY
-    seeds = torch.zeros(k, dtype=torch.int64)
-    seeds[slots] = jobs.seeds[slot_job[slots]]
-    mask = torch.zeros(k, dtype=torch.bool)
-    mask[slots] = True
-    reset_env = guarded(reset_slots, name, slot_job, jobs)
-    step_env = guarded(env.step, name, slot_job, jobs)
-    td = reset_env(env, mask, seeds)
-    while (slot_job >= 0).any():
-        stopping.check()
-        active = slot_job >= 0
-        obs = td["observation"].reshape(k, -1)
-        recording = active & jobs.record[slot_job.clamp(min=0)]
-        if recording.any():
-            o = obs[recording].double()
-            obs_sum[recording] += o
-            obs_sumsq[recording] += o * o
-        norm = torch.clamp((obs - obs_mean) / obs_std, -obs_clip, obs_clip).nan_to_num_(0.0)
-        td["action"] = policy(params, norm).reshape(*shape, -1)
-        nxt = step_env(td)["next"]
-        slot_steps += active.long()
-        broken = active & ~torch.isfinite(nxt["observation"].reshape(k, -1)).all(dim=1)
-        invalid |= broken
-        done = active & (nxt["done"].reshape(k) | (slot_steps >= max_steps) | broken)
-        if not done.any():
-            td = nxt
-            continue
-        finished = torch.nonzero(done).reshape(-1)
-        for key in keys:
-            value = nxt[key].reshape(k, *nxt[key].shape[len(nxt.batch_size) :])
-            out[key].append(value[finished].clone())
-        fitness, bc = out["fitness"][-1], out["bc"][-1].reshape(finished.numel(), -1)
-        out["invalid"].append(invalid[finished] | ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(dim=1))
-        out["index"].append(slot_job[finished].clone())
-        out["length"].append(slot_steps[finished].clone())
-        recorded = finished[jobs.record[slot_job[finished]] & ~invalid[finished]]
-        if recorded.numel():
-            rec["index"].append(slot_job[recorded].clone())
-            rec["sum"].append(obs_sum[recorded].clone())
-            rec["sumsq"].append(obs_sumsq[recorded].clone())
-            rec["count"].append(slot_steps[recorded].double())
-        refilled = fill(finished)
-        if refilled.numel() == 0 or not (slot_job >= 0).any():
-            td = nxt
-            continue
+    def reset(slots: np.ndarray, current: TensorDict | None) -> TensorDict:
         mask = torch.zeros(k, dtype=torch.bool)
-        mask[refilled] = True
+        mask[torch.from_numpy(slots)] = True
         seeds = torch.zeros(k, dtype=torch.int64)
-        seeds[refilled] = jobs.seeds[slot_job[refilled]]
-        reset = reset_env(env, mask, seeds, nxt)
-        td = _merge_reset(nxt, reset, mask) if k > 1 else reset
+        seeds[torch.from_numpy(slots)] = jobs.seeds[torch.from_numpy(slot_job[slots])]
+        state = reset_env(env, mask, seeds, current)
+        return _merge_reset(current, state, mask) if current is not None and k > 1 else state
+
+    reset_env = guarded(reset_slots, name, slot_job, jobs)
+    step_env = guarded(DirectStep(env), name, slot_job, jobs)
+    if not len(fill(np.arange(k))):
+        return EMPTY
+    reuse = getattr(env, "reuse_outputs", None)
+    if reuse is not None:
+        env.reuse_outputs = True
+    seen: list = [None, None]  # the last state TensorDict read, and its (obs, obs as numpy, done) views
+
+    def read(state: TensorDictBase) -> tuple[Tensor, np.ndarray, np.ndarray]:
+        """The state's observations (K, obs_dim), them as numpy, and its done flags (K,) as numpy; an
+        env that reuses its output TensorDict hands back the same views, so they are made once."""
+        if state is not seen[0] or reuse is None:
+            obs = state.get("observation").reshape(k, -1)
+            seen[:] = state, (obs, obs.numpy(), state.get("done").reshape(k).numpy())
+        return seen[1]
+
+    try:
+        td = reset(np.flatnonzero(active), None)
+        obs = read(td)[0]
+        dtype = torch.promote_types(obs.dtype, obs_mean.dtype)
+        into_policy = dtype == params.dtype  # normalise straight into the policy's input buffer
+        norm = forward.input.view(k, -1) if into_policy else torch.empty(k, policy.obs_dim, dtype=dtype)
+        action, action_key = forward.actions.view(*env.batch_size, -1), env.action_key
+        deadline = t + max_steps
+        armed = None  # the state TensorDict that already holds the action buffer
+        while n_active:
+            stopping.check()
+            if n_recording:
+                rows = torch.from_numpy(recording)
+                o = obs[rows].double()
+                obs_sum[rows] += o
+                obs_sumsq[rows] += o * o
+            torch.sub(obs, obs_mean, out=norm).div_(obs_std).clamp_(-obs_clip, obs_clip).nan_to_num_(0.0)
+            if into_policy:
+                forward.step()
+            else:
+                forward(norm)
+            if td is not armed:
+                if td.get(action_key, None) is not action:
+                    td.set(action_key, action)
+                armed = td
+            nxt = td = step_env(td)
+            t += 1
+            obs, obs_np, done_np = read(nxt)
+            if t < deadline and math.isfinite(obs_np.sum()):
+                if not (done_np.any() if n_active == k else (done_np & active).any()):
+                    continue
+            done = done_np & active
+            finite = np.isfinite(obs_np).all(axis=1)
+            steps = t - slot_start
+            broken = active & ~finite
+            invalid[broken] = True
+            done |= broken | (active & (steps >= max_steps))
+            if not done.any():
+                continue
+            finished = np.flatnonzero(done)
+            rows = torch.from_numpy(finished)
+            for key in keys:
+                value = nxt.get(key)
+                value = value.reshape(k, *value.shape[len(nxt.batch_size) :])
+                out[key].append(value[rows].clone())
+            fitness, bc = out["fitness"][-1], out["bc"][-1].reshape(len(finished), -1)
+            bad = ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(dim=1)
+            out["invalid"].append(torch.from_numpy(invalid[finished]) | bad)
+            out["index"].append(torch.from_numpy(slot_job[finished]))
+            out["length"].append(torch.from_numpy(steps[finished]))
+            recorded = finished[recording[finished] & ~invalid[finished]]
+            if len(recorded):
+                rows = torch.from_numpy(recorded)
+                rec["index"].append(torch.from_numpy(slot_job[recorded]))
+                rec["sum"].append(obs_sum[rows].clone())
+                rec["sumsq"].append(obs_sumsq[rows].clone())
+                rec["count"].append(torch.from_numpy(steps[recorded]).double())
+            refilled = fill(finished)
+            if not n_active:
+                break
+            deadline = int(slot_start[active].min()) + max_steps
+            if len(refilled):
+                td = reset(refilled, nxt)
+                obs = read(td)[0]
+    finally:
+        if reuse is not None:
+            env.reuse_outputs = reuse
     lengths = torch.cat(out["length"])
     no_obs = torch.zeros(0, policy.obs_dim, dtype=torch.float64)
     return Evaluation(

@@ -36,3 +36,18 @@ def test_batched_forward_equals_torch_modules():
 def test_unknown_activation():
     with pytest.raises(ValueError, match="'gelu'"):
         MLPPolicy(3, 2, activation="gelu")
+
+
+@pytest.mark.parametrize("activation", ["tanh", "relu"])
+@pytest.mark.parametrize("k", [1, 3, 16])
+def test_bound_policy_gives_forward_bit_for_bit_and_sees_rewritten_rows(activation, k):
+    pol = MLPPolicy(7, 3, hidden=(16, 8), activation=activation)
+    g = torch.Generator().manual_seed(k)
+    params = torch.randn(k, pol.num_params, generator=g)
+    obs = torch.randn(k, 7, generator=g)
+    bound = pol.bind(params)
+    assert torch.equal(bound(obs), pol(params, obs))
+    params[k - 1] = torch.randn(pol.num_params, generator=g)  # a slot takes a new job in place
+    bound.input.view(k, 7).copy_(obs)
+    assert torch.equal(bound.step(), pol(params, obs))
+    assert bound.step().data_ptr() == bound.actions.data_ptr()  # written into the same buffer

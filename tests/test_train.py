@@ -135,6 +135,7 @@ def test_function_task_from_the_command_line_improves_fitness(tmp_path):
         ),
         ("~objective.objectives.evolvability", "NSGA2Ranker ranks at least 2 objectives, got 1"),
         ("workers=65", "workers=65 is more than the population of 64"),
+        ("env=ant env.task.batch_size=abc", "batch_size must be a positive integer or 'auto', got 'abc'"),
         ("logger=wandb logger.mode=sometimes", "logger.mode='sometimes' is not one of"),
     ],
 )

@@ -1,5 +1,5 @@
-# Shared by the PyBullet robot envs (env/ant.yaml and the others): a gymnasium id reached through
-# TorchRL's GymEnv wrapper, one episode at a time, with the paper's 2 × 256 tanh policy.
+# Shared by the PyBullet robot envs (env/ant.yaml and the others): K copies of a gymnasium id stepped
+# behind one TorchRL env (qe.tasks.make_gym_env), with the paper's 2 × 256 tanh policy.
 info_keys: [fitness, bc]
 task:
   _target_: qe.tasks.EnvTask
@@ -9,7 +9,9 @@ task:
     env_id: ${env.id}
     info_keys: ${env.info_keys}
   max_steps: 1000         # the env truncates at 1000 steps (16.5 s) itself
-  batch_size: 16          # envs stepped together by one worker (one batched matmul per layer)
+  batch_size: auto        # K, the envs one worker steps together: auto times each of auto_sizes at start-up
+  auto_sizes: [1, 2, 4, 8]
+  calibration_steps: 600  # env steps per size and round (2 rounds): about 1.5 s of Ant per worker
   obs_record_prob: 0.01
   obs_norm: ${obs_norm}     # the running observation statistics' clip and min_var (top-level obs_norm)
   extra_keys: []

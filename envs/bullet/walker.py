@@ -62,8 +62,15 @@ class WalkerEnv(gym.Env):
         p.setAdditionalSearchPath(pybullet_data.getDataPath())
         p.setGravity(0, 0, -9.8)
         p.setDefaultContactERP(0.9)
+        # deterministicOverlappingPairs sorts the broadphase's contact pairs: without it their order (and
+        # so the solver's) depends on the world's history, and a Humanoid episode run in a world that ran
+        # others first can differ from the same episode in a fresh world, i.e. results would depend on
+        # which world (slot, worker) ran it.
         p.setPhysicsEngineParameter(
-            fixedTimeStep=TIMESTEP, numSubSteps=SUBSTEPS, numSolverIterations=SOLVER_ITERATIONS
+            fixedTimeStep=TIMESTEP,
+            numSubSteps=SUBSTEPS,
+            numSolverIterations=SOLVER_ITERATIONS,
+            deterministicOverlappingPairs=1,
         )
         self.floor = p.loadURDF("plane.urdf")
         p.changeDynamics(self.floor, -1, lateralFriction=0.8, restitution=0.5)

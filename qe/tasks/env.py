@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import time
 from collections.abc import Callable, Sequence
 
 import torch
@@ -12,16 +14,21 @@ from qe.obs_norm import ObsNormalizer
 from qe.policy import MLPPolicy
 from qe.rollout import stream_episodes
 from qe.seeding import RECORD_STREAM, generator
+from qe.work import LocalWork
 
 from .base import Evaluation, Jobs, Task
+
+log = logging.getLogger("qe")
 
 
 class EnvTask(Task):
     """Jobs → MLP policies → episodes in ``make_env(batch_size)``, a TorchRL env of that many slots.
 
     ``make_env(n)`` returns a TorchRL env with batch size [n] whose slots can be reset alone (the envs of
-    this project), or an unbatched env for ``batch_size=1`` (TorchRL's ``GymEnv``). The slot count is
-    fixed, so the batched policy runs the same kernels whatever the work split.
+    this project), or an unbatched env for ``batch_size=1`` (TorchRL's ``GymEnv``). The slot count K
+    changes the speed only: every slot's episode is the same whatever K and the work split.
+    ``batch_size="auto"`` picks K from ``auto_sizes`` by timing each on this process's core
+    (``calibrate_slots``); the choice and the rates are in ``calibration``.
 
     The task owns the running observation statistics (``obs_norm``: ``clip``, ``min_var``): each episode
     records its observations with probability ``obs_record_prob``, and generation g normalises with the
@@ -33,18 +40,26 @@ class EnvTask(Task):
         make_env: Callable[[int], EnvBase],
         policy: dict | None = None,
         max_steps: int = 1000,
-        batch_size: int = 32,
+        batch_size: int | str = 32,
         obs_record_prob: float = 0.01,
         extra_keys: Sequence[str] = (),
         obs_norm: dict | None = None,
+        auto_sizes: Sequence[int] = (1, 2, 4, 8),
+        calibration_steps: int = 600,
     ) -> None:
-        if batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+        auto = batch_size == "auto"
+        if not auto and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
+            raise ValueError(f"batch_size must be a positive integer or 'auto', got {batch_size!r}")
+        if auto and (not auto_sizes or any(int(k) < 1 for k in auto_sizes) or calibration_steps < 1):
+            raise ValueError(
+                f"batch_size 'auto' needs positive auto_sizes and calibration_steps, got {list(auto_sizes)} "
+                f"and {calibration_steps}"
+            )
         if not 0.0 <= obs_record_prob <= 1.0:
             raise ValueError(f"obs_record_prob must lie in [0, 1], got {obs_record_prob}")
         self.make_env = make_env
         self.max_steps = int(max_steps)
-        self.batch_size = int(batch_size)
+        self.batch_size = 1 if auto else int(batch_size)
         self.obs_record_prob = float(obs_record_prob)
         self.extra_keys = tuple(extra_keys)
         self._env: EnvBase | None = None
@@ -56,6 +71,13 @@ class EnvTask(Task):
         self.obs_norm = ObsNormalizer(obs_dim, **(obs_norm or {}))
         self.walls = getattr(probe, "walls", None)
         self.name = f"env {getattr(make_env, 'keywords', {}).get('env_id') or type(probe).__name__}"
+        self.calibration: dict[int, float] | None = None  # env steps/s per slot count, if "auto"
+        if auto:
+            self.batch_size, self.calibration, self._env = calibrate_slots(
+                self, [int(k) for k in auto_sizes], int(calibration_steps)
+            )
+            rates = ", ".join(f"K={k} {rate:,.0f}" for k, rate in self.calibration.items())
+            log.info(f"{self.name}: batch_size auto chose {self.batch_size} slots (env steps/s: {rates})")
 
     @property
     def env(self) -> EnvBase:
@@ -101,3 +123,36 @@ class EnvTask(Task):
             self.extra_keys,
             self.name,
         )
+
+
+def calibrate_slots(task: EnvTask, sizes: Sequence[int], steps: int, rounds: int = 2) -> tuple:
+    """(K, rates, env): the slot count of ``sizes`` at which ``task``'s env steps fastest on this core,
+    the best of ``rounds`` env-steps/s rates for each size, and the env of K slots.
+
+    Each round times every size in turn on the same work: about ``steps`` env steps of policies near
+    the task's initial one (offsets of 0.02), in episodes of at most 150 steps that end as the env ends
+    them, so resets count as in training. Timing noise can only pick a slower K, never change a result:
+    episodes do not depend on K.
+    """
+    cap = min(task.max_steps, 150)
+    counts = {k: k * max(1, round(steps / (k * cap))) for k in sizes}
+    theta = task.init_params(torch.Generator().manual_seed(0))
+    draws = torch.randn(max(counts.values()), theta.numel(), generator=torch.Generator().manual_seed(1))
+    offspring = theta + 0.02 * draws
+    envs = {k: task.env if k == task.batch_size else task.make_env(k) for k in sizes}
+    mean, std = task.obs_norm.frozen()
+    rates: dict[int, float] = {}
+    for _ in range(rounds):
+        for k, env in envs.items():
+            n = counts[k]
+            jobs = Jobs(n, offspring.__getitem__, torch.arange(n), torch.zeros(n, dtype=torch.bool))
+            start = time.perf_counter()
+            ev = stream_episodes(env, task.policy, jobs, LocalWork(n), mean, std, task.obs_norm.clip, cap)
+            rates[k] = max(rates.get(k, 0.0), ev.steps / (time.perf_counter() - start))
+    best = max(rates, key=rates.get)
+    for k, env in envs.items():
+        if k != best:
+            env.close()
+    if task.batch_size not in envs:
+        task.env.close()
+    return best, {k: rates[k] for k in sizes}, envs[best]

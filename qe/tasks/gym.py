@@ -44,14 +44,21 @@ class BatchedGymEnv(EnvBase):
 
     ``reset`` resets the slots in ``_reset`` (all if absent), each with its ``episode_seed``; ``step``
     steps the slots whose episode is still running and leaves finished ones as they ended.
+
+    With ``reuse_outputs`` set (the rollout loop sets it while it runs), ``_step`` returns one
+    TensorDict made once whose entries are views of the env's own numpy buffers, overwritten by the
+    next step: no TensorDict and no copies per step. Off (the default), every step returns new tensors,
+    as TorchRL callers expect. The env checker runs on the probe copy; the K working copies skip it.
     """
+
+    reuse_outputs: bool = False
 
     def __init__(
         self, num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
     ) -> None:
         super().__init__(batch_size=torch.Size([num_envs]))
         example, walls = _probe(env_id, info_keys, kwargs)
-        self.envs = [gym.make(env_id, **kwargs) for _ in range(num_envs)]
+        self.envs = [gym.make(env_id, **{**kwargs, "disable_env_checker": True}) for _ in range(num_envs)]
         self.info_keys = tuple(info_keys)
         self.walls = None if walls is None else torch.as_tensor(walls, dtype=torch.float32)
         n, space = num_envs, self.envs[0].observation_space
@@ -72,17 +79,34 @@ class BatchedGymEnv(EnvBase):
         self._reward = np.zeros(n, np.float32)
         self._terminated = np.zeros(n, bool)
         self._truncated = np.ones(n, bool)  # a slot is idle (never stepped) until it is reset
+        self._done = np.ones(n, bool)
+        self._running: list[int] = []  # the slots whose episode goes on: not done
+        self._action, self._action_np = None, None  # the last action tensor and its numpy view
+        views = {
+            "observation": self._obs,
+            "reward": self._reward[:, None],
+            "done": self._done[:, None],
+            "terminated": self._terminated[:, None],
+            "truncated": self._truncated[:, None],
+            **self._info,
+        }
+        self._outputs = TensorDict._new_unsafe(
+            {key: torch.from_numpy(value) for key, value in views.items()}, batch_size=self.batch_size
+        )
 
     def _record(self, i: int, obs, info: dict) -> None:
         self._obs[i] = obs
         for key in self.info_keys:
             self._info[key][i] = info[key]
 
+    def _update_done(self) -> None:
+        np.logical_or(self._terminated, self._truncated, out=self._done)
+        self._running = np.flatnonzero(~self._done).tolist()
+
     def _state(self, reward: bool) -> TensorDict:
-        done = self._terminated | self._truncated
         out = {
             "observation": torch.from_numpy(self._obs.copy()),
-            "done": torch.from_numpy(done)[:, None],
+            "done": torch.from_numpy(self._done.copy())[:, None],
             "terminated": torch.from_numpy(self._terminated.copy())[:, None],
             "truncated": torch.from_numpy(self._truncated.copy())[:, None],
         }
@@ -90,7 +114,7 @@ class BatchedGymEnv(EnvBase):
             out[key] = torch.from_numpy(value.copy())
         if reward:
             out["reward"] = torch.from_numpy(self._reward.copy())[:, None]
-        return TensorDict(out, batch_size=self.batch_size)
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         n = self.batch_size[0]
@@ -108,18 +132,26 @@ class BatchedGymEnv(EnvBase):
             self._record(i, obs, info)
             self._terminated[i] = self._truncated[i] = False
             self._reward[i] = 0.0
+        self._update_done()
         return self._state(reward=False)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        actions = tensordict["action"].numpy()
-        for i in np.flatnonzero(~(self._terminated | self._truncated)):
+        action = tensordict.get("action")
+        if action is not self._action:
+            self._action, self._action_np = action, action.numpy()
+        actions, ended = self._action_np, False
+        for i in self._running:
             try:
                 obs, reward, terminated, truncated, info = self.envs[i].step(actions[i])
             except Exception as err:
                 raise SlotError(int(i), err) from err
             self._record(i, obs, info)
-            self._reward[i], self._terminated[i], self._truncated[i] = reward, terminated, truncated
-        return self._state(reward=True)
+            self._reward[i] = reward
+            if terminated or truncated:
+                self._terminated[i], self._truncated[i], ended = terminated, truncated, True
+        if ended:
+            self._update_done()
+        return self._outputs if self.reuse_outputs else self._state(reward=True)
 
     def _set_seed(self, seed: int | None) -> None:
         for i, env in enumerate(self.envs):

@@ -130,6 +130,29 @@ def test_seeded_episodes_repeat_exactly(robot):
 
 
 @pytest.mark.parametrize("robot", ["ant", "humanoid"])
+def test_an_episode_does_not_depend_on_the_episodes_its_world_ran_before(robot):
+    """Random torques, so the robot falls and touches itself: the broadphase's contact pairs of a world
+    with a history are sorted as a fresh world's (seed 103 differed before they were)."""
+    actions = np.random.default_rng(0).uniform(-1, 1, (300, len(WalkerEnv(robot).motors))).astype(np.float32)
+
+    def run(env, seed, acts):
+        env.reset(seed=seed)
+        out = []
+        for a in acts:
+            obs, _, terminated, truncated, _ = env.step(a)
+            out.append(obs)
+            if terminated or truncated:
+                break
+        return np.stack(out)
+
+    used = WalkerEnv(robot)
+    for seed in (100, 101, 102):
+        run(used, seed, actions[::-1])
+    for seed in (103, 7):
+        assert np.array_equal(run(used, seed, actions), run(WalkerEnv(robot), seed, actions))
+
+
+@pytest.mark.parametrize("robot", ["ant", "humanoid"])
 def test_after_a_non_finite_episode_the_next_equals_a_fresh_worlds(robot):
     env = WalkerEnv(robot)
     env.reset(seed=1)

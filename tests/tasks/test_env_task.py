@@ -1,0 +1,45 @@
+"""An env task's slot count: ``batch_size: auto`` times each candidate on this core and keeps the fastest,
+which changes the speed only; a bad slot count is refused by name."""
+
+import functools
+
+import pytest
+import torch
+
+from qe.tasks import EnvTask, Jobs, make_gym_env
+from qe.work import LocalWork
+
+ANT = functools.partial(make_gym_env, env_id="qe/Ant-v0", info_keys=("fitness", "bc"))
+
+
+def fitness(task, n=4):
+    params = task.init_params(torch.Generator().manual_seed(0)) + 0.1 * torch.randn(
+        n, task.num_params, generator=torch.Generator().manual_seed(1)
+    )
+    jobs = Jobs(n, lambda rows: params[rows], torch.arange(n), torch.zeros(n, dtype=torch.bool))
+    ev = task.evaluate(jobs, LocalWork(n))
+    return ev.fitness[torch.argsort(ev.indices)]
+
+
+def test_auto_keeps_the_fastest_size_it_timed_and_changes_no_result():
+    task = EnvTask(
+        ANT, {"hidden": [16]}, max_steps=30, batch_size="auto", auto_sizes=[1, 3], calibration_steps=60
+    )
+    assert set(task.calibration) == {1, 3} and all(rate > 0 for rate in task.calibration.values())
+    assert task.batch_size == max(task.calibration, key=task.calibration.get)
+    assert task.env.batch_size == torch.Size([task.batch_size])
+    fixed = EnvTask(ANT, {"hidden": [16]}, max_steps=30, batch_size=4 - task.batch_size)  # the other size
+    assert torch.equal(fitness(task), fitness(fixed))
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"batch_size": 0}, "batch_size must be a positive integer or 'auto', got 0"),
+        ({"batch_size": "many"}, "batch_size must be a positive integer or 'auto', got 'many'"),
+        ({"batch_size": "auto", "auto_sizes": [2, 0]}, "needs positive auto_sizes and calibration_steps"),
+    ],
+)
+def test_a_bad_slot_count_is_refused_by_name(kwargs, message):
+    with pytest.raises(ValueError, match=message.replace("(", r"\(")):
+        EnvTask(ANT, {"hidden": [8]}, max_steps=10, **kwargs)
