@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import torch
 from PIL import Image
 
 from qe.bench.env import main as bench_env
@@ -70,18 +71,23 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
 def test_throughput_benchmark_reports_every_figure(capsys):
     from qe.bench.throughput import main as bench_throughput
 
-    results = bench_throughput(["--batch", "4", "--generations", "1", "--sweep", "2"])
+    args = ["--robots", "ant", "--episodes", "4", "--generations", "1", "--sweep", "2"]
+    results = bench_throughput(args)
     lines = capsys.readouterr().out.strip().splitlines()
     assert json.loads(lines[-1]) == results
-    required = ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen")
-    for key in (*required, "ratio_1w_batch_2"):
+    required = ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen_p10000")
+    per_robot = ("ant_ratio_1w_batch_2", "ant_bytes_per_gen", "ant_bare_1core_k_worlds_steps_per_s")
+    for key in (*required, *per_robot):
         assert results[key] > 0
+    assert results["ant_batch"] in (1, 2, 4, 8)  # batch_size auto chose one of walker.yaml's auto_sizes
+    assert results["ratio_1w"] == results["ant_ratio_1w"]
+    assert results["scaling_2w"] == results["ant_scaling_2w"]
     # Ratios come from the unrounded rates, the printed rates are rounded to 0.1: they agree to 1e-3.
-    assert results["ratio_1w"] == pytest.approx(
-        results["train_1w_steps_per_s"] / results["bare_1core_steps_per_s"], abs=1e-3
+    assert results["ant_ratio_1w"] == pytest.approx(
+        results["ant_train_1w_steps_per_s"] / results["ant_bare_1core_steps_per_s"], abs=1e-3
     )
-    assert results["ratio_1w_vs_interleaved_worlds"] == pytest.approx(
-        results["train_1w_steps_per_s"] / results["bare_1core_4_worlds_steps_per_s"], abs=1e-3
+    assert results["ant_ratio_1w_vs_k_worlds"] == pytest.approx(
+        results["ant_train_1w_steps_per_s"] / results["ant_bare_1core_k_worlds_steps_per_s"], abs=1e-3
     )
 
 
@@ -93,3 +99,29 @@ def test_novelty_benchmark_checks_agreement_and_prints_both_timings(capsys):
         assert results[f"kdtree_s_{n}"] > 0 and results[f"torch_s_{n}"] > 0 and results[f"speedup_{n}"] > 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert json.loads(last) == results
+
+
+def test_peers_benchmark_times_both_frameworks_on_one_problem(capsys):
+    pytest.importorskip("evotorch", reason="the peers benchmark's extra: pip install -e '.[bench]'")
+    from qe.bench.peers import main as bench_peers
+
+    args = ["--population", "8", "--steps", "40", "--generations", "2", "--rounds", "1"]
+    results = bench_peers(args)
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == results
+    for key in ("ours_steps_per_s", "evotorch_steps_per_s", "bare_steps_per_s"):
+        assert results[key] > 0
+    assert results["ratio_vs_evotorch"] == pytest.approx(
+        results["ours_steps_per_s"] / results["evotorch_steps_per_s"], abs=1e-3
+    )
+
+
+def test_torch_layout_is_torch_linears_parameter_order():
+    from qe.bench.peers import torch_layout
+    from qe.policy import MLPPolicy
+
+    pol = MLPPolicy(5, 3, hidden=(4,))
+    theta = pol.init_params(torch.Generator().manual_seed(0))
+    net = torch.nn.Sequential(torch.nn.Linear(5, 4), torch.nn.Tanh(), torch.nn.Linear(4, 3))
+    torch.nn.utils.vector_to_parameters(torch_layout(pol, theta), net.parameters())
+    obs = torch.randn(2, 5)
+    assert torch.allclose(net(obs), pol(theta.expand(2, -1), obs), atol=1e-6)

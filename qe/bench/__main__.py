@@ -1,15 +1,17 @@
-"""``python -m qe.bench <name>``: run one benchmark (``env``, ``novelty``, ``policy`` or ``throughput``)."""
+"""``python -m qe.bench <name>``: run one benchmark (``env``, ``novelty``, ``peers``, ``policy`` or
+``throughput``)."""
 
 from __future__ import annotations
 
 import argparse
 
 from . import env as env_bench
-from . import novelty, policy, throughput
+from . import novelty, peers, policy, throughput
 
 BENCHES = {
     "env": env_bench.main,
     "novelty": novelty.main,
+    "peers": peers.main,
     "policy": policy.main,
     "throughput": throughput.main,
 }

@@ -1,17 +1,18 @@
 """Training throughput against the physics: ``python -m qe.bench throughput``.
 
-In one run: (1) real training generations of ES on the Ant (1000-step episodes, falls not ending them,
-so the work is fixed; a population that keeps every worker's slots busy) with 1 and with 2 workers, as
-env-steps/s; (2) the bare ``env.step`` loop of the same Ant on as many cores, one process per core,
-replaying the very episodes of the 1-worker run (same reset seeds and actions, so the same physics; the
-physics' cost depends on the actions), the same episodes K at a time in K worlds stepped in turn as a
-worker steps its K slots (what interleaving the worlds costs the physics, without any policy or wrapper),
-and for reference uniform random actions on one core;
-(3) the non-rollout part of a generation at paper scale (P = 10,000, 82,193 parameters: noise offsets,
-episode seeds, scores, NSGA-II ranking, gradient, Adam, metrics) on one core; (4) peak RSS per worker and
-the bytes all ranks send per generation, for the Ant runs and for one P = 10,000 point-robot generation;
-(5) with ``--sweep 1,2,4``: the 1-worker training rate with each of those slot counts on the same
-population, against the same bare rate. Prints a table, then one JSON line.
+In one run, for each robot (the Ant and the Humanoid): (1) real training generations of ES (1000-step
+episodes, falls not ending them, so the work is fixed; ``--episodes`` per worker) with 1 and with 2
+workers, as env-steps/s, the slot count K chosen by ``batch_size: auto`` (or ``--batch``); (2) the bare
+``env.step`` loop of the same robot on as many cores, one process per core, replaying the very
+episodes of the 1-worker run (same reset seeds and actions, so the same physics; the physics' cost
+depends on the actions), the same episodes K at a time in K worlds stepped in turn as a worker steps
+its K slots (what interleaving the worlds costs the physics, without any policy or wrapper), and for
+reference uniform random actions on one core; (3) once, the non-rollout part of a generation at paper
+scale (P = 10,000, 82,193 parameters: noise offsets, episode seeds, scores, NSGA-II ranking, gradient,
+Adam, metrics) on one core; (4) peak RSS per worker and the bytes all ranks send per generation, for
+the robot runs and for one P = 10,000 point-robot generation; (5) with ``--sweep 1,2,4``: the 1-worker
+training rate with each of those slot counts on the same population, against the same bare rate.
+``ratio_1w`` and ``scaling_2w`` are the smaller of the robots'. Prints a table, then one JSON line.
 """
 
 from __future__ import annotations
@@ -66,19 +67,20 @@ class RecordingGymEnv(BatchedGymEnv):
 RECORDED: list[tuple[int, list[np.ndarray]]] = []
 
 
-def training_episodes(generations: int, batch: int) -> list[tuple[int, np.ndarray]]:
+def training_episodes(robot: str, generations: int, batch: int, episodes: int) -> list:
     """(reset seed, actions) of every episode of the 1-worker benchmark run, recorded in a rerun of it
     (the run is deterministic), so the bare loop can replay exactly the physics that training did."""
     RECORDED.clear()
-    training_rate(1, generations, batch, [f"env.task.make_env._target_={__name__}.RecordingGymEnv"])
+    extra = [f"env.task.make_env._target_={__name__}.RecordingGymEnv"]
+    training_rate(robot, 1, generations, str(batch), episodes, extra)
     return [(seed, np.stack(actions)) for seed, actions in RECORDED if actions]
 
 
-def _bare_rate(episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
-    """env.step rate replaying ``episodes``, ``worlds`` at a time in as many Ant envs stepped in turn (as
+def _bare_rate(robot: str, episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
+    """env.step rate replaying ``episodes``, ``worlds`` at a time in as many envs stepped in turn (as
     a worker steps its slots): ``worlds > 1`` measures what interleaving the worlds costs the physics."""
     torch.set_num_threads(1)
-    envs = [WalkerEnv("ant", terminate_on_fall=False, max_steps=10**9) for _ in range(worlds)]
+    envs = [WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9) for _ in range(worlds)]
     steps, seconds = 0, 0.0
     for start in range(0, len(episodes), worlds):
         part = episodes[start : start + worlds]
@@ -95,21 +97,21 @@ def _bare_rate(episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float
     return steps / seconds
 
 
-def bare_rate(cores: int, episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
+def bare_rate(robot: str, cores: int, episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
     """env.step rate summed over ``cores`` processes replaying ``episodes`` at the same time."""
     with mp.get_context("spawn").Pool(cores) as pool:
-        return float(sum(pool.starmap(_bare_rate, [(episodes, worlds)] * cores)))
+        return float(sum(pool.starmap(_bare_rate, [(robot, episodes, worlds)] * cores)))
 
 
 def training_rate(
-    workers: int, generations: int, batch: int, extra: list[str] = (), episodes: int | None = None
+    robot: str, workers: int, generations: int, batch: str, episodes: int, extra: list[str] = ()
 ) -> dict:
-    """A population plus 2 centre episodes that give each worker ``episodes`` episodes (default: fill its
-    ``batch`` slots exactly once; more than ``batch`` refills the slots as episodes end)."""
+    """A population plus 2 centre episodes that give each worker ``episodes`` episodes, on ``batch``
+    slots per worker (a number, or ``auto``): env steps/s, bytes sent, peak RSS and the slot count."""
     torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
-    population = (episodes or batch) * workers - 2
+    population = episodes * workers - 2
     overrides = [
-        "objective=es", "env=ant", f"workers={workers}", f"population={population}",
+        "objective=es", f"env={robot}", f"workers={workers}", f"population={population}",
         f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
         f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false", *extra,
     ]  # fmt: skip
@@ -126,6 +128,7 @@ def training_rate(
         "steps_per_s": steps / wall,
         "bytes_per_gen": bytes_sent(trainer, workers) / max(len(rows), 1),
         "peak_rss_mib": max(rss_self, rss_children if workers > 1 else 0.0),
+        "batch": trainer.task.batch_size,
     }
 
 
@@ -178,11 +181,43 @@ def paper_update_seconds(repeats: int = 3) -> dict:
     return {"update_s_paper": best, "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
+def robot_figures(robot: str, args) -> dict:
+    """Training and bare rates of one robot, keyed ``{robot}_…``."""
+    one = training_rate(robot, 1, args.generations, args.batch, args.episodes)
+    two = training_rate(robot, 2, args.generations, args.batch, args.episodes)
+    k = one["batch"]
+    episodes = training_episodes(robot, args.generations, k, args.episodes)
+    random = [(seed, np.random.default_rng(seed).uniform(-1, 1, a.shape)) for seed, a in episodes]
+    bare1, bare2 = bare_rate(robot, 1, episodes), bare_rate(robot, 2, episodes)
+    bare_random = bare_rate(robot, 1, random)
+    bare_worlds = bare_rate(robot, 1, episodes, worlds=k)
+    result = {
+        "batch": k,
+        "train_1w_steps_per_s": round(one["steps_per_s"], 1),
+        "train_2w_steps_per_s": round(two["steps_per_s"], 1),
+        "bare_1core_steps_per_s": round(bare1, 1),
+        "bare_2core_steps_per_s": round(bare2, 1),
+        "bare_1core_random_actions_steps_per_s": round(bare_random, 1),
+        "bare_1core_k_worlds_steps_per_s": round(bare_worlds, 1),
+        "ratio_1w": round(one["steps_per_s"] / bare1, 3),
+        "ratio_2w": round(two["steps_per_s"] / bare2, 3),
+        "ratio_1w_vs_random_actions": round(one["steps_per_s"] / bare_random, 3),
+        "ratio_1w_vs_k_worlds": round(one["steps_per_s"] / bare_worlds, 3),
+        "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
+        "peak_rss_mib": round(max(one["peak_rss_mib"], two["peak_rss_mib"]), 1),
+        "bytes_per_gen": int(two["bytes_per_gen"]),
+    }
+    for size in args.sweep:
+        rate = training_rate(robot, 1, args.generations, str(size), args.episodes)["steps_per_s"]
+        result[f"ratio_1w_batch_{size}"] = round(rate / bare1, 3)
+    return {f"{robot}_{key}": value for key, value in result.items()}
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(prog="python -m qe.bench throughput")
-    parser.add_argument(
-        "--batch", type=int, default=16, help="env slots per worker (and episodes per worker)"
-    )
+    parser.add_argument("--robots", type=lambda text: text.split(","), default=["ant", "humanoid"])
+    parser.add_argument("--batch", default="auto", help="env slots per worker: a number, or auto")
+    parser.add_argument("--episodes", type=int, default=8, help="episodes per worker and generation")
     parser.add_argument("--generations", type=int, default=2)
     parser.add_argument(
         "--sweep",
@@ -191,37 +226,19 @@ def main(argv: list[str] | None = None) -> dict:
         help="also train with 1 worker and each of these slot counts, e.g. 1,2,4,8 (the same population)",
     )
     args = parser.parse_args(argv)
-    one = training_rate(1, args.generations, args.batch)
-    two = training_rate(2, args.generations, args.batch)
-    episodes = training_episodes(args.generations, args.batch)
-    random = [(seed, np.random.default_rng(seed).uniform(-1, 1, a.shape)) for seed, a in episodes]
-    bare1, bare2 = bare_rate(1, episodes), bare_rate(2, episodes)
-    bare_random = bare_rate(1, random)
-    bare_worlds = bare_rate(1, episodes, worlds=args.batch)
+    robots = {robot: robot_figures(robot, args) for robot in args.robots}
     update = paper_update()
-    paper_bytes = paper_population_bytes()
     result = {
-        "train_1w_steps_per_s": round(one["steps_per_s"], 1),
-        "train_2w_steps_per_s": round(two["steps_per_s"], 1),
-        "bare_1core_steps_per_s": round(bare1, 1),
-        "bare_2core_steps_per_s": round(bare2, 1),
-        "bare_1core_random_actions_steps_per_s": round(bare_random, 1),
-        f"bare_1core_{args.batch}_worlds_steps_per_s": round(bare_worlds, 1),
-        "ratio_1w_vs_random_actions": round(one["steps_per_s"] / bare_random, 3),
-        "ratio_1w_vs_interleaved_worlds": round(one["steps_per_s"] / bare_worlds, 3),
-        "ratio_1w": round(one["steps_per_s"] / bare1, 3),
-        "ratio_2w": round(two["steps_per_s"] / bare2, 3),
-        "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
+        "ratio_1w": min(r[f"{robot}_ratio_1w"] for robot, r in robots.items()),
+        "scaling_2w": min(r[f"{robot}_scaling_2w"] for robot, r in robots.items()),
         "update_s_paper": round(update["update_s_paper"], 3),
-        "peak_rss_mib": round(max(one["peak_rss_mib"], two["peak_rss_mib"]), 1),
+        "peak_rss_mib": max(r[f"{robot}_peak_rss_mib"] for robot, r in robots.items()),
         "update_rss_mib": round(update["rss_mib"], 1),
-        "bytes_per_gen": int(two["bytes_per_gen"]),
-        "bytes_per_gen_p10000": int(paper_bytes),
+        "bytes_per_gen_p10000": int(paper_population_bytes()),
     }
-    for k in args.sweep:
-        rate = training_rate(1, args.generations, k, episodes=args.batch)["steps_per_s"]
-        result[f"ratio_1w_batch_{k}"] = round(rate / bare1, 3)
+    for figures in robots.values():
+        result.update(figures)
     for key, value in result.items():
-        print(f"{key:38s} {value}")
+        print(f"{key:46s} {value}")
     print(json.dumps(result))
     return result
