@@ -129,6 +129,25 @@ def stream_episodes(
         n_active, n_recording = int(active.sum()), int(recording.sum())
         return slots
 
+    def keep(finished: np.ndarray, steps: np.ndarray, state: TensorDictBase) -> None:
+        """Copy out the results of the episodes that ended in the ``finished`` slots."""
+        rows = torch.from_numpy(finished)
+        for key in keys:
+            value = state.get(key)
+            out[key].append(value.reshape(k, *value.shape[len(state.batch_size) :])[rows].clone())
+        fitness, bc = out["fitness"][-1], out["bc"][-1].reshape(len(finished), -1)
+        bad = ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(dim=1)
+        out["invalid"].append(torch.from_numpy(invalid[finished]) | bad)
+        out["index"].append(torch.from_numpy(slot_job[finished]))
+        out["length"].append(torch.from_numpy(steps[finished]))
+        recorded = finished[recording[finished] & ~invalid[finished]]
+        if len(recorded):
+            rows = torch.from_numpy(recorded)
+            rec["index"].append(torch.from_numpy(slot_job[recorded]))
+            rec["sum"].append(obs_sum[rows].clone())
+            rec["sumsq"].append(obs_sumsq[rows].clone())
+            rec["count"].append(torch.from_numpy(steps[recorded]).double())
+
     def reset(slots: np.ndarray, current: TensorDict | None) -> TensorDict:
         mask = torch.zeros(k, dtype=torch.bool)
         mask[torch.from_numpy(slots)] = True
@@ -141,7 +160,7 @@ def stream_episodes(
     step_env = guarded(DirectStep(env), name, slot_job, jobs)
     if not len(fill(np.arange(k))):
         return EMPTY
-    reuse = getattr(env, "reuse_outputs", None)
+    reuse = getattr(env, "reuse_outputs", None)  # None: the env does not offer it; else its own setting
     if reuse is not None:
         env.reuse_outputs = True
     seen: list = [None, None]  # the last state TensorDict read, and its (obs, obs as numpy, done) views
@@ -194,23 +213,7 @@ def stream_episodes(
             if not done.any():
                 continue
             finished = np.flatnonzero(done)
-            rows = torch.from_numpy(finished)
-            for key in keys:
-                value = nxt.get(key)
-                value = value.reshape(k, *value.shape[len(nxt.batch_size) :])
-                out[key].append(value[rows].clone())
-            fitness, bc = out["fitness"][-1], out["bc"][-1].reshape(len(finished), -1)
-            bad = ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(dim=1)
-            out["invalid"].append(torch.from_numpy(invalid[finished]) | bad)
-            out["index"].append(torch.from_numpy(slot_job[finished]))
-            out["length"].append(torch.from_numpy(steps[finished]))
-            recorded = finished[recording[finished] & ~invalid[finished]]
-            if len(recorded):
-                rows = torch.from_numpy(recorded)
-                rec["index"].append(torch.from_numpy(slot_job[recorded]))
-                rec["sum"].append(obs_sum[rows].clone())
-                rec["sumsq"].append(obs_sumsq[rows].clone())
-                rec["count"].append(torch.from_numpy(steps[recorded]).double())
+            keep(finished, steps, nxt)
             refilled = fill(finished)
             if not n_active:
                 break

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from datetime import timedelta
 
+import numpy as np
 import pytest
 import torch
 from torch.distributed import TCPStore
@@ -86,28 +87,29 @@ def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
     assert m1 == m2 and torch.equal(c1, c2)
 
 
-def test_split_of_uneven_robot_episodes_does_not_change_the_run(tmp_path):
-    # 12 Ant episodes of different lengths through 3 slots per worker: slots refill as robots fall.
+@pytest.mark.parametrize("env", ["deceptive_ant", "deceptive_humanoid"])
+def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path, env):
+    # 12 episodes of different lengths through K slots per worker: slots refill as robots fall, and
+    # which world runs which episode changes with the workers and with K.
     args = [
         *FAST,
-        "env=deceptive_ant",
+        f"env={env}",
         "population=12",
         "generations=2",
         "center_episodes=2",
-        "env.task.batch_size=3",
         "env.task.max_steps=150",
         "env.task.obs_record_prob=0.5",
     ]
-    for w in (1, 2):
-        out = run_cli(*args, f"workers={w}", f"hydra.run.dir={tmp_path / f'w{w}'}")
+    runs = {(1, 3): None, (2, 1): None, (2, 4): None}
+    for w, k in runs:
+        run_dir = tmp_path / f"w{w}k{k}"
+        out = run_cli(*args, f"workers={w}", f"env.task.batch_size={k}", f"hydra.run.dir={run_dir}")
         assert out.returncode == 0, out.stderr
-    (m1, c1), (m2, c2) = outcome(tmp_path / "w1"), outcome(tmp_path / "w2")
-    assert m1 == m2 and torch.equal(c1, c2)
-    lengths = [
-        int(x)
-        for x in __import__("numpy").load(tmp_path / "w1" / "population" / "gen_00001.npz")["episode_length"]
-    ]
-    assert len(set(lengths)) > 1  # the episodes really were uneven
+        runs[w, k] = outcome(run_dir)
+    (m1, c1), *others = runs.values()
+    assert all(m == m1 and torch.equal(c, c1) for m, c in others)
+    lengths = np.load(tmp_path / "w1k3" / "population" / "gen_00001.npz")["episode_length"]
+    assert len(set(lengths.tolist())) > 1  # the episodes really were uneven
 
 
 def test_torchrun_launch_matches_a_single_process(tmp_path):
