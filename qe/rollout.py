@@ -175,10 +175,14 @@ def stream_episodes(
 
     try:
         td = reset(np.flatnonzero(active), None)
-        obs = read(td)[0]
+        obs, obs_np, _ = read(td)
         dtype = torch.promote_types(obs.dtype, obs_mean.dtype)
         into_policy = dtype == params.dtype  # normalise straight into the policy's input buffer
         norm = forward.input.view(k, -1) if into_policy else torch.empty(k, policy.obs_dim, dtype=dtype)
+        # (obs − mean) / std clipped, NaN → 0, in numpy ufuncs on views (lighter than torch's ops per
+        # step), in the promoted dtype as torch computes it: the same bits.
+        norm_np = norm.numpy()
+        mean_np, std_np = obs_mean.to(dtype).numpy(), obs_std.to(dtype).numpy()
         action, action_key = forward.actions.view(*env.batch_size, -1), env.action_key
         deadline = t + max_steps
         armed = None  # the state TensorDict that already holds the action buffer
@@ -189,7 +193,12 @@ def stream_episodes(
                 o = obs[rows].double()
                 obs_sum[rows] += o
                 obs_sumsq[rows] += o * o
-            torch.sub(obs, obs_mean, out=norm).div_(obs_std).clamp_(-obs_clip, obs_clip).nan_to_num_(0.0)
+            np.subtract(obs_np, mean_np, out=norm_np)
+            np.divide(norm_np, std_np, out=norm_np)
+            np.minimum(norm_np, obs_clip, out=norm_np)
+            np.maximum(norm_np, -obs_clip, out=norm_np)
+            if not math.isfinite(norm_np.sum()):
+                norm_np[np.isnan(norm_np)] = 0.0
             if into_policy:
                 forward.step()
             else:
@@ -220,7 +229,7 @@ def stream_episodes(
             deadline = int(slot_start[active].min()) + max_steps
             if len(refilled):
                 td = reset(refilled, nxt)
-                obs = read(td)[0]
+                obs, obs_np, _ = read(td)
     finally:
         if reuse is not None:
             env.reuse_outputs = reuse

@@ -161,3 +161,27 @@ def test_reused_outputs_are_the_loops_only_while_it_runs():
     td2["action"] = torch.ones(2, 2)
     env.step(td2)
     assert torch.equal(first["observation"], kept)  # a TorchRL caller's step t stays as it was
+
+
+class NaNStartEnv(HalfDoneEnv):
+    """Starts at (NaN, 10): the policy must see (0, clip) for it, and keeps the actions it was given."""
+
+    def _reset(self, td=None, **kwargs):
+        super()._reset(td, **kwargs)
+        self.x[:, 0], self.x[:, 1] = float("nan"), 10.0
+        self.actions = []
+        return self._out()
+
+    def _step(self, td):
+        self.actions.append(td["action"].clone())
+        return super()._step(td)
+
+
+def test_a_non_finite_observation_is_normalised_to_zero_and_a_large_one_clipped():
+    from qe.policy import MLPPolicy
+
+    env, pol = NaNStartEnv(k=1, length=2), MLPPolicy(2, 1, hidden=(4,))
+    params = pol.init_params(torch.Generator().manual_seed(0))[None]
+    jobs = Jobs(1, lambda rows: params[rows], torch.arange(1), torch.zeros(1, dtype=torch.bool))
+    stream_episodes(env, pol, jobs, LocalWork(1), torch.zeros(2), torch.ones(2), 5.0, 2)
+    assert torch.equal(env.actions[0], pol(params, torch.tensor([[0.0, 5.0]])))
