@@ -139,20 +139,21 @@ def calibrate_slots(task: EnvTask, sizes: Sequence[int], steps: int, rounds: int
     theta = task.init_params(torch.Generator().manual_seed(0))
     draws = torch.randn(max(counts.values()), theta.numel(), generator=torch.Generator().manual_seed(1))
     offspring = theta + 0.02 * draws
-    envs = {k: task.env if k == task.batch_size else task.make_env(k) for k in sizes}
     mean, std = task.obs_norm.frozen()
     rates: dict[int, float] = {}
     for _ in range(rounds):
-        for k, env in envs.items():
+        for k in sizes:
+            env = task.make_env(k)  # one size's worlds alive at a time, so the peak memory is the largest's
             n = counts[k]
             jobs = Jobs(n, offspring.__getitem__, torch.arange(n), torch.zeros(n, dtype=torch.bool))
-            start = time.perf_counter()
-            ev = stream_episodes(env, task.policy, jobs, LocalWork(n), mean, std, task.obs_norm.clip, cap)
-            rates[k] = max(rates.get(k, 0.0), ev.steps / (time.perf_counter() - start))
+            try:
+                start = time.perf_counter()
+                ev = stream_episodes(env, task.policy, jobs, LocalWork(n), mean, std, task.obs_norm.clip, cap)
+                rates[k] = max(rates.get(k, 0.0), ev.steps / (time.perf_counter() - start))
+            finally:
+                env.close()
     best = max(rates, key=rates.get)
-    for k, env in envs.items():
-        if k != best:
-            env.close()
-    if task.batch_size not in envs:
-        task.env.close()
-    return best, {k: rates[k] for k in sizes}, envs[best]
+    if best == task.batch_size:
+        return best, {k: rates[k] for k in sizes}, task.env
+    task.env.close()
+    return best, {k: rates[k] for k in sizes}, task.make_env(best)
