@@ -12,6 +12,7 @@ scale (P = 10,000, 82,193 parameters: noise offsets, episode seeds, scores, NSGA
 Adam, metrics) on one core; (4) peak RSS per worker and the bytes all ranks send per generation, for
 the robot runs and for one P = 10,000 point-robot generation; (5) with ``--sweep 1,2,4``: the 1-worker
 training rate with each of those slot counts on the same population, against the same bare rate.
+Training and bare rates are the best of ``--rounds`` interleaved rounds (``robot_figures``).
 ``ratio_1w`` and ``scaling_2w`` are the smaller of the robots'. Prints a table, then one JSON line.
 """
 
@@ -182,13 +183,22 @@ def paper_update_seconds(repeats: int = 3) -> dict:
 
 
 def robot_figures(robot: str, args) -> dict:
-    """Training and bare rates of one robot, keyed ``{robot}_…``."""
-    one = training_rate(robot, 1, args.generations, args.batch, args.episodes)
-    two = training_rate(robot, 2, args.generations, args.batch, args.episodes)
-    k = one["batch"]
+    """Training and bare rates of one robot, keyed ``{robot}_…``. The first 1-worker run picks K (with
+    ``--batch auto``); then ``--rounds`` rounds each time training on 1 and 2 workers with that K and the
+    bare loop on 1 and 2 cores, and each rate is the best of its rounds (noise only slows a run)."""
+    runs = {1: [training_rate(robot, 1, args.generations, args.batch, args.episodes)], 2: []}
+    k = runs[1][0]["batch"]
     episodes = training_episodes(robot, args.generations, k, args.episodes)
+    bare = {1: [], 2: []}
+    for round_ in range(args.rounds):
+        for workers in (1, 2):
+            if workers == 2 or round_:
+                runs[workers].append(training_rate(robot, workers, args.generations, str(k), args.episodes))
+            bare[workers].append(bare_rate(robot, workers, episodes))
+    one, two = (max(runs[w], key=lambda run: run["steps_per_s"]) for w in (1, 2))
+    bare1, bare2 = max(bare[1]), max(bare[2])
+    peak_rss = max(run["peak_rss_mib"] for run in (*runs[1], *runs[2]))
     random = [(seed, np.random.default_rng(seed).uniform(-1, 1, a.shape)) for seed, a in episodes]
-    bare1, bare2 = bare_rate(robot, 1, episodes), bare_rate(robot, 2, episodes)
     bare_random = bare_rate(robot, 1, random)
     bare_worlds = bare_rate(robot, 1, episodes, worlds=k)
     result = {
@@ -204,7 +214,7 @@ def robot_figures(robot: str, args) -> dict:
         "ratio_1w_vs_random_actions": round(one["steps_per_s"] / bare_random, 3),
         "ratio_1w_vs_k_worlds": round(one["steps_per_s"] / bare_worlds, 3),
         "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
-        "peak_rss_mib": round(max(one["peak_rss_mib"], two["peak_rss_mib"]), 1),
+        "peak_rss_mib": round(peak_rss, 1),
         "bytes_per_gen": int(two["bytes_per_gen"]),
     }
     for size in args.sweep:
@@ -219,6 +229,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--batch", default="auto", help="env slots per worker: a number, or auto")
     parser.add_argument("--episodes", type=int, default=8, help="episodes per worker and generation")
     parser.add_argument("--generations", type=int, default=2)
+    parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds of training and bare rates")
     parser.add_argument(
         "--sweep",
         type=lambda text: [int(k) for k in text.split(",")],
