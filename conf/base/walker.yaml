@@ -12,6 +12,7 @@ task:
   batch_size: auto        # K, the envs one worker steps together: auto times each of auto_sizes at start-up
   auto_sizes: [1, 2, 4, 8]
   calibration_steps: 600  # env steps per size and round (2 rounds): about 1.5 s of Ant per worker
+  calibration_tolerance: 0.05  # the smallest size within 5% of the fastest (about the timing noise)
   obs_record_prob: 0.01
   obs_norm: ${obs_norm}     # the running observation statistics' clip and min_var (top-level obs_norm)
   extra_keys: []

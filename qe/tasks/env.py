@@ -28,7 +28,7 @@ class EnvTask(Task):
     this project), or an unbatched env for ``batch_size=1`` (TorchRL's ``GymEnv``). The slot count K
     changes the speed only: every slot's episode is the same whatever K and the work split.
     ``batch_size="auto"`` picks K from ``auto_sizes`` by timing each on this process's core
-    (``calibrate_slots``); the choice and the rates are in ``calibration``.
+    (``calibrate_slots``, within ``calibration_tolerance``); the rates are in ``calibration``.
 
     The task owns the running observation statistics (``obs_norm``: ``clip``, ``min_var``): each episode
     records its observations with probability ``obs_record_prob``, and generation g normalises with the
@@ -46,6 +46,7 @@ class EnvTask(Task):
         obs_norm: dict | None = None,
         auto_sizes: Sequence[int] = (1, 2, 4, 8),
         calibration_steps: int = 600,
+        calibration_tolerance: float = 0.05,
     ) -> None:
         auto = batch_size == "auto"
         if not auto and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
@@ -55,6 +56,8 @@ class EnvTask(Task):
                 f"batch_size 'auto' needs positive auto_sizes and calibration_steps, got {list(auto_sizes)} "
                 f"and {calibration_steps}"
             )
+        if auto and not 0.0 <= calibration_tolerance < 1.0:
+            raise ValueError(f"calibration_tolerance must lie in [0, 1), got {calibration_tolerance}")
         if not 0.0 <= obs_record_prob <= 1.0:
             raise ValueError(f"obs_record_prob must lie in [0, 1], got {obs_record_prob}")
         self.make_env = make_env
@@ -74,7 +77,7 @@ class EnvTask(Task):
         self.calibration: dict[int, float] | None = None  # env steps/s per slot count, if "auto"
         if auto:
             self.batch_size, self.calibration, self._env = calibrate_slots(
-                self, [int(k) for k in auto_sizes], int(calibration_steps)
+                self, [int(k) for k in auto_sizes], int(calibration_steps), float(calibration_tolerance)
             )
             rates = ", ".join(f"K={k} {rate:,.0f}" for k, rate in self.calibration.items())
             log.info(f"{self.name}: batch_size auto chose {self.batch_size} slots (env steps/s: {rates})")
@@ -125,9 +128,13 @@ class EnvTask(Task):
         )
 
 
-def calibrate_slots(task: EnvTask, sizes: Sequence[int], steps: int, rounds: int = 2) -> tuple:
-    """(K, rates, env): the slot count of ``sizes`` at which ``task``'s env steps fastest on this core,
-    the best of ``rounds`` env-steps/s rates for each size, and the env of K slots.
+def calibrate_slots(
+    task: EnvTask, sizes: Sequence[int], steps: int, tolerance: float = 0.05, rounds: int = 2
+) -> tuple:
+    """(K, rates, env): the smallest slot count of ``sizes`` whose env-steps/s rate on this core is within
+    ``tolerance`` of the fastest's (timing noise on a shared machine is about that large, and fewer
+    slots interleave fewer worlds and hold less memory), the best of ``rounds`` rates for each size,
+    and the env of K slots.
 
     Each round times every size in turn on the same work: about ``steps`` env steps of policies near
     the task's initial one (offsets of 0.02), in episodes of at most 150 steps that end as the env ends
@@ -152,7 +159,8 @@ def calibrate_slots(task: EnvTask, sizes: Sequence[int], steps: int, rounds: int
                 rates[k] = max(rates.get(k, 0.0), ev.steps / (time.perf_counter() - start))
             finally:
                 env.close()
-    best = max(rates, key=rates.get)
+    fastest = max(rates.values())
+    best = min(k for k in sizes if rates[k] >= (1.0 - tolerance) * fastest)
     if best == task.batch_size:
         return best, {k: rates[k] for k in sizes}, task.env
     task.env.close()

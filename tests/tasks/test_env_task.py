@@ -2,6 +2,7 @@
 which changes the speed only; a bad slot count is refused by name."""
 
 import functools
+import re
 
 import pytest
 import torch
@@ -26,7 +27,8 @@ def test_auto_keeps_the_fastest_size_it_timed_and_changes_no_result():
         ANT, {"hidden": [16]}, max_steps=30, batch_size="auto", auto_sizes=[1, 3], calibration_steps=60
     )
     assert set(task.calibration) == {1, 3} and all(rate > 0 for rate in task.calibration.values())
-    assert task.batch_size == max(task.calibration, key=task.calibration.get)
+    fastest = max(task.calibration.values())
+    assert task.batch_size == min(k for k, rate in task.calibration.items() if rate >= 0.95 * fastest)
     assert task.env.batch_size == torch.Size([task.batch_size])
     fixed = EnvTask(ANT, {"hidden": [16]}, max_steps=30, batch_size=4 - task.batch_size)  # the other size
     assert torch.equal(fitness(task), fitness(fixed))
@@ -38,8 +40,9 @@ def test_auto_keeps_the_fastest_size_it_timed_and_changes_no_result():
         ({"batch_size": 0}, "batch_size must be a positive integer or 'auto', got 0"),
         ({"batch_size": "many"}, "batch_size must be a positive integer or 'auto', got 'many'"),
         ({"batch_size": "auto", "auto_sizes": [2, 0]}, "needs positive auto_sizes and calibration_steps"),
+        ({"batch_size": "auto", "calibration_tolerance": 1.5}, "must lie in [0, 1), got 1.5"),
     ],
 )
 def test_a_bad_slot_count_is_refused_by_name(kwargs, message):
-    with pytest.raises(ValueError, match=message.replace("(", r"\(")):
+    with pytest.raises(ValueError, match=re.escape(message)):
         EnvTask(ANT, {"hidden": [8]}, max_steps=10, **kwargs)
