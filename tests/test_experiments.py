@@ -31,7 +31,7 @@ def sweep_jobs(preset: str) -> list[list[str]]:
     return [job for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
 
 
-SWEEPS = {"trap_sweep", "novelty_point"}  # grids of another shape, tested on their own below
+SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant"}  # grids of another shape, tested on their own below
 
 
 def test_every_preset_is_tested():
@@ -89,3 +89,18 @@ def test_novelty_point_compares_conti_et_als_methods_with_es_and_qe_es():
             assert cfg.env.name == "deceptive_point" and cfg.env.task.batch_size == 1005
             assert (cfg.population, cfg.generations, cfg.sigma) == (1000, 200, 0.02)
             assert cfg.objective.agents == (5 if method.startswith("novelty") else 1)  # Conti et al.'s M
+
+
+def test_novelty_ant_runs_the_same_methods_on_the_deceptive_ant_with_every_generation_kept():
+    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs("novelty_ant")]
+    methods = {"es", "quality_evolvability", "novelty", "novelty_fitness", "novelty_fitness_adaptive"}
+    grid = {(j["objective"], int(j["seed"])) for j in jobs}
+    assert len(jobs) == len(grid) == 5 * 3 and grid == set(itertools.product(methods, range(3)))
+    with initialize_config_module("conf", version_base="1.3"):
+        for method in sorted(methods):
+            cfg = compose("config", overrides=["+experiment=novelty_ant", f"objective={method}", "seed=0"])
+            check_config(cfg)
+            assert cfg.env.name == "deceptive_ant" and cfg.env.task.max_steps == 400
+            assert (cfg.population, cfg.generations, cfg.sigma) == (100, 30, 0.02)
+            assert cfg.output.population_every == 1
+            assert cfg.objective.agents == (5 if method.startswith("novelty") else 1)
