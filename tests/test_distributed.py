@@ -87,13 +87,13 @@ def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
     assert m1 == m2 and torch.equal(c1, c2)
 
 
-@pytest.mark.parametrize("env", ["deceptive_ant", "deceptive_humanoid"])
-def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path, env):
-    # 12 episodes of different lengths through K slots per worker: slots refill as robots fall, and
-    # which world runs which episode changes with the workers and with K.
+def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path):
+    # 12 Humanoid episodes of different lengths through K slots per worker: slots refill as robots fall,
+    # and which world runs which episode changes with the workers and with K (the Humanoid is where a
+    # world's history once changed an episode; tests/test_rollout.py checks K on the Ant too).
     args = [
         *FAST,
-        f"env={env}",
+        "env=deceptive_humanoid",
         "population=12",
         "generations=2",
         "center_episodes=2",
