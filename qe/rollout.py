@@ -90,8 +90,9 @@ def stream_episodes(
     """Run the jobs ``work`` hands out, K at a time, refilling slots as episodes end. ``name`` names the
     env in the ``EpisodeError`` raised if it fails.
 
-    The step costs the physics and one batched policy forward plus a few µs: the per-slot bookkeeping
-    is in numpy and touched only when an episode ends, the normalised observations and the actions are
+    Beside the physics, a step is one batched policy forward and a few numpy calls (about 23 µs in all
+    for the Ant at K = 1 when the physics is stubbed out, ``README.md``): the per-slot bookkeeping is in
+    numpy and touched only when an episode ends, the normalised observations and the actions are
     written into buffers made once, the env is stepped with ``DirectStep``, and an env that offers it
     (``reuse_outputs``, as ``BatchedGymEnv``) hands back the same output TensorDict every step, since
     the loop copies whatever it keeps.
