@@ -77,30 +77,26 @@ def test_trap_sweep_grid_spans_the_paper_trap_to_the_wide_one():
             assert cfg.env.task.max_steps == 350
 
 
-def test_novelty_point_compares_conti_et_als_methods_with_es_and_qe_es():
-    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs("novelty_point")]
-    methods = {"es", "quality_evolvability", "novelty", "novelty_fitness", "novelty_fitness_adaptive"}
+NOVELTY_METHODS = {"es", "quality_evolvability", "novelty", "novelty_fitness", "novelty_fitness_adaptive"}
+#: novelty preset: (env, seeds, population, generations, episode steps, slots, population_every)
+NOVELTY_PRESETS = {
+    "novelty_point": ("deceptive_point", 10, 1000, 200, 350, 1005, 10),
+    "novelty_ant": ("deceptive_ant", 3, 100, 30, 400, "auto", 1),
+}
+
+
+@pytest.mark.parametrize("preset", sorted(NOVELTY_PRESETS))
+def test_novelty_presets_compare_conti_et_als_methods_with_es_and_qe_es(preset):
+    env, seeds, population, generations, steps, slots, every = NOVELTY_PRESETS[preset]
+    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs(preset)]
     grid = {(j["objective"], int(j["seed"])) for j in jobs}
-    assert len(jobs) == len(grid) == 5 * 10 and grid == set(itertools.product(methods, range(10)))
+    assert len(jobs) == len(grid) == 5 * seeds
+    assert grid == set(itertools.product(NOVELTY_METHODS, range(seeds)))
     with initialize_config_module("conf", version_base="1.3"):
-        for method in sorted(methods):
-            cfg = compose("config", overrides=["+experiment=novelty_point", f"objective={method}", "seed=0"])
+        for method in sorted(NOVELTY_METHODS):
+            cfg = compose("config", overrides=[f"+experiment={preset}", f"objective={method}", "seed=0"])
             check_config(cfg)
-            assert cfg.env.name == "deceptive_point" and cfg.env.task.batch_size == 1005
-            assert (cfg.population, cfg.generations, cfg.sigma) == (1000, 200, 0.02)
+            assert (cfg.env.name, cfg.env.task.max_steps, cfg.env.task.batch_size) == (env, steps, slots)
+            assert (cfg.population, cfg.generations, cfg.sigma) == (population, generations, 0.02)
+            assert cfg.output.population_every == every
             assert cfg.objective.agents == (5 if method.startswith("novelty") else 1)  # Conti et al.'s M
-
-
-def test_novelty_ant_runs_the_same_methods_on_the_deceptive_ant_with_every_generation_kept():
-    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs("novelty_ant")]
-    methods = {"es", "quality_evolvability", "novelty", "novelty_fitness", "novelty_fitness_adaptive"}
-    grid = {(j["objective"], int(j["seed"])) for j in jobs}
-    assert len(jobs) == len(grid) == 5 * 3 and grid == set(itertools.product(methods, range(3)))
-    with initialize_config_module("conf", version_base="1.3"):
-        for method in sorted(methods):
-            cfg = compose("config", overrides=["+experiment=novelty_ant", f"objective={method}", "seed=0"])
-            check_config(cfg)
-            assert cfg.env.name == "deceptive_ant" and cfg.env.task.max_steps == 400
-            assert (cfg.population, cfg.generations, cfg.sigma) == (100, 30, 0.02)
-            assert cfg.output.population_every == 1
-            assert cfg.objective.agents == (5 if method.startswith("novelty") else 1)
