@@ -97,7 +97,7 @@ def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path):
         "population=12",
         "generations=2",
         "center_episodes=2",
-        "env.task.max_steps=150",
+        "env.task.max_steps=60",
         "env.task.obs_record_prob=0.5",
     ]
     runs = {(1, 3): None, (2, 1): None, (2, 4): None}

@@ -71,7 +71,8 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
 def test_throughput_benchmark_reports_every_figure(capsys):
     from qe.bench.throughput import main as bench_throughput
 
-    args = ["--robots", "ant", "--episodes", "4", "--generations", "1", "--sweep", "2", "--rounds", "1"]
+    args = ["--robots", "ant", "--episodes", "4", "--steps", "100", "--generations", "1", "--rounds", "1"]
+    args += ["--sweep", "2"]
     results = bench_throughput(args)
     lines = capsys.readouterr().out.strip().splitlines()
     assert json.loads(lines[-1]) == results

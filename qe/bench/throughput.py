@@ -1,9 +1,9 @@
 """Training throughput against the physics: ``python -m qe.bench throughput``.
 
-In one run, for each robot (the Ant and the Humanoid): (1) real training generations of ES (1000-step
-episodes, falls not ending them, so the work is fixed; ``--episodes`` per worker) with 1 and with 2
-workers, as env-steps/s, the slot count K chosen by ``batch_size: auto`` (or ``--batch``); (2) the bare
-``env.step`` loop of the same robot on as many cores, one process per core, replaying the very
+In one run, for each robot (the Ant and the Humanoid): (1) real training generations of ES (episodes of
+``--steps``, 1000 by default, falls not ending them, so the work is fixed; ``--episodes`` per worker)
+with 1 and 2 workers, as env-steps/s, the slot count K chosen by ``batch_size: auto`` (or ``--batch``);
+(2) the bare ``env.step`` loop of the same robot on as many cores, one process per core, replaying the very
 episodes of the 1-worker run (same reset seeds and actions, so the same physics; the physics' cost
 depends on the actions), the same episodes K at a time in K worlds stepped in turn as a worker steps
 its K slots (what interleaving the worlds costs the physics, without any policy or wrapper), and for
@@ -68,12 +68,12 @@ class RecordingGymEnv(BatchedGymEnv):
 RECORDED: list[tuple[int, list[np.ndarray]]] = []
 
 
-def training_episodes(robot: str, generations: int, batch: int, episodes: int) -> list:
+def training_episodes(robot: str, generations: int, batch: int, episodes: int, steps: int) -> list:
     """(reset seed, actions) of every episode of the 1-worker benchmark run, recorded in a rerun of it
     (the run is deterministic), so the bare loop can replay exactly the physics that training did."""
     RECORDED.clear()
     extra = [f"env.task.make_env._target_={__name__}.RecordingGymEnv"]
-    training_rate(robot, 1, generations, str(batch), episodes, extra)
+    training_rate(robot, 1, generations, str(batch), episodes, steps, extra)
     return [(seed, np.stack(actions)) for seed, actions in RECORDED if actions]
 
 
@@ -105,7 +105,7 @@ def bare_rate(robot: str, cores: int, episodes: list[tuple[int, np.ndarray]], wo
 
 
 def training_rate(
-    robot: str, workers: int, generations: int, batch: str, episodes: int, extra: list[str] = ()
+    robot: str, workers: int, generations: int, batch: str, episodes: int, steps: int, extra: list[str] = ()
 ) -> dict:
     """A population plus 2 centre episodes that give each worker ``episodes`` episodes, on ``batch``
     slots per worker (a number, or ``auto``): env steps/s, bytes sent, peak RSS and the slot count."""
@@ -114,7 +114,8 @@ def training_rate(
     overrides = [
         "objective=es", f"env={robot}", f"workers={workers}", f"population={population}",
         f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
-        f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false", *extra,
+        f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false",
+        f"env.task.max_steps={steps}", *extra,
     ]  # fmt: skip
     with initialize_config_module("conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
@@ -186,14 +187,15 @@ def robot_figures(robot: str, args) -> dict:
     """Training and bare rates of one robot, keyed ``{robot}_…``. The first 1-worker run picks K (with
     ``--batch auto``); then ``--rounds`` rounds each time training on 1 and 2 workers with that K and the
     bare loop on 1 and 2 cores, and each rate is the best of its rounds (noise only slows a run)."""
-    runs = {1: [training_rate(robot, 1, args.generations, args.batch, args.episodes)], 2: []}
+    runs = {1: [training_rate(robot, 1, args.generations, args.batch, args.episodes, args.steps)], 2: []}
     k = runs[1][0]["batch"]
-    episodes = training_episodes(robot, args.generations, k, args.episodes)
+    episodes = training_episodes(robot, args.generations, k, args.episodes, args.steps)
     bare = {1: [], 2: []}
     for round_ in range(args.rounds):
         for workers in (1, 2):
             if workers == 2 or round_:
-                runs[workers].append(training_rate(robot, workers, args.generations, str(k), args.episodes))
+                run = training_rate(robot, workers, args.generations, str(k), args.episodes, args.steps)
+                runs[workers].append(run)
             bare[workers].append(bare_rate(robot, workers, episodes))
     one, two = (max(runs[w], key=lambda run: run["steps_per_s"]) for w in (1, 2))
     bare1, bare2 = max(bare[1]), max(bare[2])
@@ -219,7 +221,7 @@ def robot_figures(robot: str, args) -> dict:
         "bytes_per_gen": int(two["bytes_per_gen"]),
     }
     for size in args.sweep:
-        rate = training_rate(robot, 1, args.generations, str(size), args.episodes)["steps_per_s"]
+        rate = training_rate(robot, 1, args.generations, str(size), args.episodes, args.steps)["steps_per_s"]
         result[f"ratio_1w_batch_{size}"] = round(rate / bare1, 3)
     return {f"{robot}_{key}": value for key, value in result.items()}
 
@@ -230,6 +232,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--batch", default="auto", help="env slots per worker: a number, or auto")
     parser.add_argument("--episodes", type=int, default=8, help="episodes per worker and generation")
     parser.add_argument("--generations", type=int, default=2)
+    parser.add_argument("--steps", type=int, default=1000, help="env steps per episode (the env's limit)")
     parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds of training and bare rates")
     parser.add_argument(
         "--sweep",
