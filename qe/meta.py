@@ -9,6 +9,7 @@ centre is measured in the generation's own stream of episodes, as without a meta
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -138,9 +139,8 @@ def best_center(checkpoint: dict) -> Tensor:
     agents = agents_state(checkpoint)
     if len(agents) == 1:
         return agents[0]["center"]
-    fitness = [
-        -float("inf") if a["measured"] is None else float(a["measured"]["fitness"].nanmean()) for a in agents
-    ]
-    return agents[max(range(len(agents)), key=lambda m: fitness[m])][
-        "center"
-    ]  # the first, before any is measured
+
+    def score(agent: dict) -> float:  # unmeasured (a generation-0 checkpoint) last: then the first agent
+        return -math.inf if agent["measured"] is None else float(agent["measured"]["fitness"].nanmean())
+
+    return max(agents, key=score)["center"]

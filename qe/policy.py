@@ -92,7 +92,6 @@ class BoundPolicy:
 
     def __init__(self, policy: MLPPolicy, params: Tensor) -> None:
         k = params.shape[0]
-        self.params = params
         self.input = torch.empty(k, 1, policy.obs_dim, dtype=params.dtype)
         self.layers = []
         for w_off, n_in, n_out, b_off in policy.layers:

@@ -187,15 +187,16 @@ def robot_figures(robot: str, args) -> dict:
     """Training and bare rates of one robot, keyed ``{robot}_…``. The first 1-worker run picks K (with
     ``--batch auto``); then ``--rounds`` rounds each time training on 1 and 2 workers with that K and the
     bare loop on 1 and 2 cores, and each rate is the best of its rounds (noise only slows a run)."""
-    runs = {1: [training_rate(robot, 1, args.generations, args.batch, args.episodes, args.steps)], 2: []}
-    k = runs[1][0]["batch"]
+    first = training_rate(robot, 1, args.generations, args.batch, args.episodes, args.steps)
+    k = first["batch"]
     episodes = training_episodes(robot, args.generations, k, args.episodes, args.steps)
-    bare = {1: [], 2: []}
+    runs, bare = {1: [first], 2: []}, {1: [], 2: []}
     for round_ in range(args.rounds):
         for workers in (1, 2):
-            if workers == 2 or round_:
-                run = training_rate(robot, workers, args.generations, str(k), args.episodes, args.steps)
-                runs[workers].append(run)
+            if round_ or workers == 2:  # round 0's 1-worker run is `first`
+                runs[workers].append(
+                    training_rate(robot, workers, args.generations, str(k), args.episodes, args.steps)
+                )
             bare[workers].append(bare_rate(robot, workers, episodes))
     one, two = (max(runs[w], key=lambda run: run["steps_per_s"]) for w in (1, 2))
     bare1, bare2 = max(bare[1]), max(bare[2])
