@@ -205,20 +205,17 @@ class Trainer:
     def run(self) -> list[dict]:
         """Train to ``generations`` from wherever the state is; returns the metrics rows of this call."""
         rows = []
-        bar = tqdm(
-            total=self.generations,
-            initial=self.generation,
-            disable=not self.progress,
-            desc="generations",
-            dynamic_ncols=True,
-        )
+        # No bar at all without progress: even a disabled tqdm makes a multiprocessing lock, which a worker
+        # killed mid-run leaves behind for the resource tracker to warn about at the run's end.
+        bar = None
+        if self.progress:
+            bar = tqdm(total=self.generations, initial=self.generation, desc="generations", dynamic_ncols=True)
         while self.generation < self.generations:
             stopping.check()
             row = self.step()
             g = row["generation"]
             rows.append(row)
             self.rows.append(row)
-            bar.update(1)
             if not self.is_main:
                 continue
             self.outputs.append_metrics(row)
@@ -227,11 +224,14 @@ class Trainer:
                 self.save_population(g, self.last)
                 self.logger.log_population(g, self.last.bc.numpy(), self.walls())
             self.outputs.save_checkpoint(self.state_dict())
-            bar.set_postfix(
-                fit=f"{row['fitness_mean']:.3g}",
-                evo=f"{row['evolvability']:.3g}",
-                sps=f"{row['steps_per_s']:.0f}",
-                refresh=False,
-            )
-        bar.close()
+            if bar is not None:
+                bar.set_postfix(
+                    fit=f"{row['fitness_mean']:.3g}",
+                    evo=f"{row['evolvability']:.3g}",
+                    sps=f"{row['steps_per_s']:.0f}",
+                    refresh=False,
+                )
+                bar.update(1)
+        if bar is not None:
+            bar.close()
         return rows

@@ -198,9 +198,9 @@ def test_a_frozen_or_killed_worker_ends_the_run_naming_it(tmp_path, sig):
     finally:
         with contextlib.suppress(ProcessLookupError):  # the run kills its workers as it ends
             os.kill(worker, signal.SIGKILL)
-    lines = [line for line in err.strip().splitlines() if line.startswith("error:")]
-    assert proc.returncode == 1 and len(lines) == 1, err
-    assert "worker rank 1 stopped answering at generation " in lines[0]
+    (line,) = err.strip().splitlines()  # one line: no traceback, no warning about what the worker left
+    assert proc.returncode == 1 and line.startswith("error: "), err
+    assert "worker rank 1 stopped answering at generation " in line
     assert RunOutputs(tmp_path).load_checkpoint()["generation"] >= 2  # the checkpoint is kept
 
 
