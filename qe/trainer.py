@@ -209,7 +209,9 @@ class Trainer:
         # killed mid-run leaves behind for the resource tracker to warn about at the run's end.
         bar = None
         if self.progress:
-            bar = tqdm(total=self.generations, initial=self.generation, desc="generations", dynamic_ncols=True)
+            bar = tqdm(
+                total=self.generations, initial=self.generation, desc="generations", dynamic_ncols=True
+            )
         while self.generation < self.generations:
             stopping.check()
             row = self.step()
