@@ -13,6 +13,17 @@ from qe.bench.env import main as bench_env
 from .conftest import FAST, ROOT, run_cli
 
 
+def assert_ratio_of_rounded_rates(ratio: float, num: float, den: float) -> None:
+    """The benchmarks print rates rounded to 0.1 and ratios, rounded to 1e-3, of the unrounded rates.
+
+    So `ratio` equals num/den up to the ratio's own rounding plus what rounding each rate by at most 0.05
+    moves num/den (relatively 0.05/num + 0.05/den to first order; 1% more covers the higher orders). That is
+    large when a rate is small: CI once timed EvoTorch at a few steps per second on the tiny problem below.
+    """
+    rounding = 1.01 * (num / den) * (0.05 / num + 0.05 / den)
+    assert ratio == pytest.approx(num / den, abs=5e-4 + rounding)
+
+
 def test_render_writes_a_gif_of_the_centre_policy(tmp_path):
     run_dir = tmp_path / "ant"
     out = run_cli(
@@ -64,8 +75,7 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys):
         "reset_ms",
     ):
         assert r[key] > 0
-    # The rates are printed rounded to 0.1 and the ratio from the unrounded rates, so they agree to 1e-3.
-    assert r["ratio_env"] == pytest.approx(r["env_steps_per_s"] / r["bare_steps_per_s"], abs=1e-3)
+    assert_ratio_of_rounded_rates(r["ratio_env"], r["env_steps_per_s"], r["bare_steps_per_s"])
 
 
 def test_throughput_benchmark_reports_every_figure(capsys):
@@ -83,13 +93,10 @@ def test_throughput_benchmark_reports_every_figure(capsys):
     assert results["ant_batch"] in (1, 2, 4, 8)  # batch_size auto chose one of walker.yaml's auto_sizes
     assert results["ratio_1w"] == results["ant_ratio_1w"]
     assert results["scaling_2w"] == results["ant_scaling_2w"]
-    # Ratios come from the unrounded rates, the printed rates are rounded to 0.1: they agree to 1e-3.
-    assert results["ant_ratio_1w"] == pytest.approx(
-        results["ant_train_1w_steps_per_s"] / results["ant_bare_1core_steps_per_s"], abs=1e-3
-    )
-    assert results["ant_ratio_1w_vs_k_worlds"] == pytest.approx(
-        results["ant_train_1w_steps_per_s"] / results["ant_bare_1core_k_worlds_steps_per_s"], abs=1e-3
-    )
+    train = results["ant_train_1w_steps_per_s"]
+    assert_ratio_of_rounded_rates(results["ant_ratio_1w"], train, results["ant_bare_1core_steps_per_s"])
+    bare_worlds = results["ant_bare_1core_k_worlds_steps_per_s"]
+    assert_ratio_of_rounded_rates(results["ant_ratio_1w_vs_k_worlds"], train, bare_worlds)
 
 
 def test_novelty_benchmark_checks_agreement_and_prints_both_timings(capsys):
@@ -111,9 +118,8 @@ def test_peers_benchmark_times_both_frameworks_on_one_problem(capsys):
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == results
     for key in ("ours_steps_per_s", "evotorch_steps_per_s", "bare_steps_per_s"):
         assert results[key] > 0
-    assert results["ratio_vs_evotorch"] == pytest.approx(
-        results["ours_steps_per_s"] / results["evotorch_steps_per_s"], abs=1e-3
-    )
+    ours, theirs = results["ours_steps_per_s"], results["evotorch_steps_per_s"]
+    assert_ratio_of_rounded_rates(results["ratio_vs_evotorch"], ours, theirs)
 
 
 def test_torch_layout_is_torch_linears_parameter_order():
