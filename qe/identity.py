@@ -13,8 +13,8 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 # Keys (dotted prefixes) that a resume may change: none of them changes a generation's results
-# (env.task.batch_size sets how many env slots a process steps at once, and auto_sizes, calibration_steps
-# and calibration_tolerance how "auto" picks it: the speed only, bit for bit).
+# (env.task.batch_size sets how many env slots a process steps at once, and auto_sizes and the
+# calibration_* keys how "auto" picks it: the speed only, bit for bit).
 RESUMABLE = (
     "generations",
     "workers",
@@ -26,6 +26,7 @@ RESUMABLE = (
     "env.task.batch_size",
     "env.task.auto_sizes",
     "env.task.calibration_steps",
+    "env.task.calibration_rounds",
     "env.task.calibration_tolerance",
 )
 

@@ -5,20 +5,21 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+import threadpoolctl
 import torch
 from torch import Tensor
 
-ACTIVATIONS = {"tanh": torch.tanh, "relu": torch.relu}
-IN_PLACE = {"tanh": torch.Tensor.tanh_, "relu": torch.Tensor.relu_}
+ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x, out: np.maximum(x, 0.0, out=out)}  # numpy, in place
 
 
 class MLPPolicy:
     """obs → hidden → act → … → actions, linear output (the env clips), as in the paper.
 
-    Parameters are one flat vector per policy: for each layer W (in × out, row-major) then b (out).
-    ``forward`` takes K parameter vectors and K observations and runs all K networks with batched
-    row-vector × matrix products: with W stored in × out this reads each offspring's weights once,
-    contiguously, and is twice as fast as the out × in matrix-vector form (``python -m qe.bench policy``).
+    Parameters are one flat vector per policy: for each layer W (in × out, row-major) then b (out), so a
+    layer is one row-vector × matrix product that reads the weights once, contiguously (twice as fast
+    as the out × in matrix-vector form of ``torch.nn.Linear``: ``python -m qe.bench policy``).
+    ``forward`` runs K networks on K observations; the rollout loop keeps K of them loaded (``bind``).
     """
 
     def __init__(
@@ -34,7 +35,6 @@ class MLPPolicy:
         self.sizes = [int(obs_dim), *[int(h) for h in hidden], int(act_dim)]
         self.activation = activation
         self.output_init_scale = float(output_init_scale)
-        self._act = ACTIVATIONS[activation]
         self.layers: list[tuple[int, int, int, int]] = []
         off = 0
         for n_in, n_out in zip(self.sizes[:-1], self.sizes[1:], strict=True):
@@ -62,57 +62,95 @@ class MLPPolicy:
         return theta
 
     def forward(self, params: Tensor, obs: Tensor) -> Tensor:
-        """Actions (K, act_dim) of K policies ``params`` (K, num_params) on observations (K, obs_dim)."""
-        h = obs.unsqueeze(1).to(params.dtype)
-        last = len(self.layers) - 1
-        for i, (w_off, n_in, n_out, b_off) in enumerate(self.layers):
-            w = params[:, w_off:b_off].reshape(-1, n_in, n_out)
-            b = params[:, b_off : b_off + n_out].unsqueeze(1)
-            h = torch.baddbmm(b, h, w)
-            if i < last:
-                h = self._act(h)
-        return h.squeeze(1)
+        """Actions (K, act_dim) of K policies ``params`` (K, num_params) on observations (K, obs_dim),
+        computed as the rollout loop computes them (``BoundPolicy``), bit for bit."""
+        bound = self.bind(params.shape[0], params.dtype)
+        for slot, theta in enumerate(params):
+            bound.load(slot, theta)
+        with one_blas_thread():
+            return bound(obs).clone()
 
     __call__ = forward
 
-    def bind(self, params: Tensor) -> BoundPolicy:
-        """The K policies of the (K, num_params) buffer ``params`` as a ``BoundPolicy`` (see there)."""
-        return BoundPolicy(self, params)
+    def bind(self, slots: int, dtype: torch.dtype = torch.float32) -> BoundPolicy:
+        """``slots`` policies of this shape, each loaded with one parameter vector (``BoundPolicy``)."""
+        return BoundPolicy(self, slots, dtype)
 
 
 class BoundPolicy:
-    """``MLPPolicy.forward`` for a fixed (K, num_params) buffer, for the rollout loop's every step.
+    """K policies for the rollout loop's every step: slot i holds one parameter vector (``load``).
 
-    The per-layer weight (K, in, out) and bias (K, 1, out) views of ``params`` and the activations are
-    made once, so a step is one ``baddbmm`` into a preallocated buffer and an in-place activation per
-    layer: the same kernels as ``forward`` (bit-identical actions) without its ~20 small tensor ops.
-    Writing new rows into ``params`` changes the policies the views see. ``step()`` reads the
-    observations from ``input`` (K, 1, obs_dim) and writes the actions into ``actions`` (K, act_dim).
+    ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
+    ``actions`` (K, act_dim, a tensor over numpy memory). Each slot is its own chain of numpy row-vector
+    × matrix products and in-place activations on buffers made once: interleaved with the physics this
+    costs the Ant about 17 µs per step against about 30 µs for torch's batched ``baddbmm`` on the same
+    weights (``README.md``; torch's per-op dispatch evicts more of the physics' working set), and it
+    computes every slot alike. That needs the same kernel path for every slot whatever K: every buffer
+    starts on a 64-byte boundary (BLAS kernels treat a misaligned head with other code) and the products
+    run on one BLAS thread (``one_blas_thread``; a threaded product splits the rows by thread count).
     """
 
-    def __init__(self, policy: MLPPolicy, params: Tensor) -> None:
-        k = params.shape[0]
-        self.input = torch.empty(k, 1, policy.obs_dim, dtype=params.dtype)
-        self.layers = []
-        for w_off, n_in, n_out, b_off in policy.layers:
-            w = params[:, w_off:b_off].view(k, n_in, n_out)
-            b = params[:, b_off : b_off + n_out].view(k, 1, n_out)
-            self.layers.append((w, b, torch.empty(k, 1, n_out, dtype=params.dtype)))
-        self._act = IN_PLACE[policy.activation]
-        self.actions = self.layers[-1][2].view(k, policy.act_dim)
+    def __init__(self, policy: MLPPolicy, slots: int, dtype: torch.dtype = torch.float32) -> None:
+        np_dtype = torch.empty(0, dtype=dtype).numpy().dtype
+        self.policy, self.slots = policy, int(slots)
+        width = -(-policy.obs_dim // 16) * 16  # input rows padded so that each starts aligned
+        self._input = aligned((self.slots, width), np_dtype)
+        self.input = self._input[:, : policy.obs_dim]
+        # per slot and layer: W (in, out), b (out,), the layer's output (out,)
+        self._weights = [
+            [
+                (aligned((n_in, n_out), np_dtype), aligned((n_out,), np_dtype), aligned((n_out,), np_dtype))
+                for _, n_in, n_out, _ in policy.layers
+            ]
+            for _ in range(self.slots)
+        ]
+        self._actions = np.zeros((self.slots, policy.act_dim), np_dtype)
+        self.actions = torch.from_numpy(self._actions)
+        self._act = ACTIVATIONS[policy.activation]
+
+    def load(self, slot: int, theta: Tensor) -> None:
+        """Copy one parameter vector (num_params,) into ``slot``."""
+        flat = theta.detach().to("cpu").numpy()
+        layers = zip(self.policy.layers, self._weights[slot], strict=True)
+        for (w_off, n_in, n_out, b_off), (w, b, _) in layers:
+            w[...] = flat[w_off:b_off].reshape(n_in, n_out)
+            b[...] = flat[b_off : b_off + n_out]
 
     def step(self) -> Tensor:
         """Actions (K, act_dim) for the observations in ``input``."""
-        h = self.input
-        last = len(self.layers) - 1
-        for i, (w, b, out) in enumerate(self.layers):
-            torch.baddbmm(b, h, w, out=out)
-            if i < last:
-                self._act(out)
-            h = out
+        last = len(self.policy.layers) - 1
+        for slot, layers in enumerate(self._weights):
+            h = self._input[slot, : self.policy.obs_dim]
+            for i, (w, b, out) in enumerate(layers):
+                np.matmul(h, w, out=out)
+                np.add(out, b, out=out)
+                if i < last:
+                    self._act(out, out=out)
+                h = out
+            self._actions[slot] = h
         return self.actions
 
     def __call__(self, obs: Tensor) -> Tensor:
         """Actions (K, act_dim) for observations (K, obs_dim), written into ``actions``."""
-        self.input.view(obs.shape).copy_(obs)
+        self.input[...] = obs.reshape(self.slots, -1).numpy()
         return self.step()
+
+
+def aligned(shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:
+    """A zeroed C-contiguous array whose data starts on a 64-byte boundary."""
+    size = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    raw = np.zeros(size + 64, np.uint8)
+    start = -raw.ctypes.data % 64
+    return raw[start : start + size].view(dtype).reshape(shape)
+
+
+_BLAS = None
+
+
+def one_blas_thread():
+    """A context in which numpy's BLAS runs on one thread (``BoundPolicy``'s products need it to give
+    the same bits whatever the machine's cores; one worker per core wants it anyway)."""
+    global _BLAS
+    if _BLAS is None:
+        _BLAS = threadpoolctl.ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")

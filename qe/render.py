@@ -19,6 +19,7 @@ from PIL import Image
 
 import envs  # noqa: F401  (registers the gymnasium ids)
 from qe.meta import best_center
+from qe.policy import one_blas_thread
 from qe.trainer import task_state
 
 
@@ -42,13 +43,15 @@ def render_policy(run: Path, out: Path, seed: int = 0, frame_every: int = 10, ma
     task.load_state_dict(task_state(state))
     norm = task.obs_norm
     mean, std = norm.frozen()
-    center = best_center(state)[None]
+    policy = task.policy.bind(1)  # the centre, loaded once, computed as in training
+    policy.load(0, best_center(state))
     env = gym.make(cfg.env.id, render_mode="rgb_array")
     obs, info = env.reset(seed=seed)
     frames = [env.render()]
     for t in range(max_steps):
         o = norm.normalize(torch.as_tensor(obs, dtype=torch.float32)[None], mean, std)
-        action = task.policy(center, o)[0].numpy()
+        with one_blas_thread():
+            action = policy(o)[0].numpy().copy()
         obs, _, terminated, truncated, info = env.step(action)
         if (t + 1) % frame_every == 0:
             frames.append(env.render())

@@ -20,7 +20,7 @@ from torchrl.envs import EnvBase
 
 from . import stopping
 from .evaluation import EMPTY, EpisodeError, Evaluation, Jobs, SlotError
-from .policy import MLPPolicy
+from .policy import MLPPolicy, one_blas_thread
 
 RESULT_KEYS = ("fitness", "bc")
 
@@ -107,8 +107,7 @@ def stream_episodes(
     recording = np.zeros(k, dtype=bool)  # the slot's episode records its observations
     n_active = n_recording = 0
     job_records = jobs.record.numpy()
-    params = torch.zeros(k, policy.num_params)
-    forward = policy.bind(params)
+    forward = policy.bind(k)
     obs_sum = torch.zeros(k, policy.obs_dim, dtype=torch.float64)
     obs_sumsq = torch.zeros_like(obs_sum)
     out: dict[str, list[Tensor]] = {key: [] for key in (*keys, "index", "length", "invalid")}
@@ -124,7 +123,8 @@ def stream_episodes(
             numbers, rows = new.numpy(), torch.from_numpy(slots)
             slot_job[slots], active[slots], slot_start[slots] = numbers, True, t
             invalid[slots], recording[slots] = False, job_records[numbers]
-            params[rows] = jobs.params(new).to(params.dtype)
+            for slot, theta in zip(slots.tolist(), jobs.params(new), strict=True):
+                forward.load(slot, theta)
             obs_sum[rows] = 0.0
             obs_sumsq[rows] = 0.0
         n_active, n_recording = int(active.sum()), int(recording.sum())
@@ -174,66 +174,67 @@ def stream_episodes(
             seen[:] = state, (obs, obs.numpy(), state.get("done").reshape(k).numpy())
         return seen[1]
 
-    try:
-        td = reset(np.flatnonzero(active), None)
-        obs, obs_np, _ = read(td)
-        dtype = torch.promote_types(obs.dtype, obs_mean.dtype)
-        into_policy = dtype == params.dtype  # normalise straight into the policy's input buffer
-        norm = forward.input.view(k, -1) if into_policy else torch.empty(k, policy.obs_dim, dtype=dtype)
-        # (obs − mean) / std clipped, NaN → 0, in numpy ufuncs on views (lighter than torch's ops per
-        # step), in the promoted dtype as torch computes it: the same bits.
-        norm_np = norm.numpy()
-        mean_np, std_np = obs_mean.to(dtype).numpy(), obs_std.to(dtype).numpy()
-        action, action_key = forward.actions.view(*env.batch_size, -1), env.action_key
-        deadline = t + max_steps
-        armed = None  # the state TensorDict that already holds the action buffer
-        while n_active:
-            stopping.check()
-            if n_recording:
-                rows = torch.from_numpy(recording)
-                o = obs[rows].double()
-                obs_sum[rows] += o
-                obs_sumsq[rows] += o * o
-            np.subtract(obs_np, mean_np, out=norm_np)
-            np.divide(norm_np, std_np, out=norm_np)
-            np.minimum(norm_np, obs_clip, out=norm_np)
-            np.maximum(norm_np, -obs_clip, out=norm_np)
-            if not math.isfinite(norm_np.sum()):
-                norm_np[np.isnan(norm_np)] = 0.0
-            if into_policy:
-                forward.step()
-            else:
-                forward(norm)
-            if td is not armed:
-                if td.get(action_key, None) is not action:
-                    td.set(action_key, action)
-                armed = td
-            nxt = td = step_env(td)
-            t += 1
-            obs, obs_np, done_np = read(nxt)
-            if t < deadline and math.isfinite(obs_np.sum()):
-                if not (done_np.any() if n_active == k else (done_np & active).any()):
+    with one_blas_thread():  # BoundPolicy: the same bits on any machine
+        try:
+            td = reset(np.flatnonzero(active), None)
+            obs, obs_np, _ = read(td)
+            dtype = torch.promote_types(obs.dtype, obs_mean.dtype)
+            into_policy = dtype == forward.actions.dtype  # normalise straight into the policy's input buffer
+            norm = None if into_policy else torch.empty(k, policy.obs_dim, dtype=dtype)
+            # (obs − mean) / std clipped, NaN → 0, in numpy ufuncs on views (lighter than torch's ops per
+            # step), in the promoted dtype as torch computes it: the same bits.
+            norm_np = forward.input if into_policy else norm.numpy()
+            mean_np, std_np = obs_mean.to(dtype).numpy(), obs_std.to(dtype).numpy()
+            action, action_key = forward.actions.view(*env.batch_size, -1), env.action_key
+            deadline = t + max_steps
+            armed = None  # the state TensorDict that already holds the action buffer
+            while n_active:
+                stopping.check()
+                if n_recording:
+                    rows = torch.from_numpy(recording)
+                    o = obs[rows].double()
+                    obs_sum[rows] += o
+                    obs_sumsq[rows] += o * o
+                np.subtract(obs_np, mean_np, out=norm_np)
+                np.divide(norm_np, std_np, out=norm_np)
+                np.minimum(norm_np, obs_clip, out=norm_np)
+                np.maximum(norm_np, -obs_clip, out=norm_np)
+                if not math.isfinite(norm_np.sum()):
+                    norm_np[np.isnan(norm_np)] = 0.0
+                if into_policy:
+                    forward.step()
+                else:
+                    forward(norm)
+                if td is not armed:
+                    if td.get(action_key, None) is not action:
+                        td.set(action_key, action)
+                    armed = td
+                nxt = td = step_env(td)
+                t += 1
+                obs, obs_np, done_np = read(nxt)
+                if t < deadline and math.isfinite(obs_np.sum()):
+                    if not (done_np.any() if n_active == k else (done_np & active).any()):
+                        continue
+                done = done_np & active
+                finite = np.isfinite(obs_np).all(axis=1)
+                steps = t - slot_start
+                broken = active & ~finite
+                invalid[broken] = True
+                done |= broken | (active & (steps >= max_steps))
+                if not done.any():
                     continue
-            done = done_np & active
-            finite = np.isfinite(obs_np).all(axis=1)
-            steps = t - slot_start
-            broken = active & ~finite
-            invalid[broken] = True
-            done |= broken | (active & (steps >= max_steps))
-            if not done.any():
-                continue
-            finished = np.flatnonzero(done)
-            keep(finished, steps, nxt)
-            refilled = fill(finished)
-            if not n_active:
-                break
-            deadline = int(slot_start[active].min()) + max_steps
-            if len(refilled):
-                td = reset(refilled, nxt)
-                obs, obs_np, _ = read(td)
-    finally:
-        if reuse is not None:
-            env.reuse_outputs = reuse
+                finished = np.flatnonzero(done)
+                keep(finished, steps, nxt)
+                refilled = fill(finished)
+                if not n_active:
+                    break
+                deadline = int(slot_start[active].min()) + max_steps
+                if len(refilled):
+                    td = reset(refilled, nxt)
+                    obs, obs_np, _ = read(td)
+        finally:
+            if reuse is not None:
+                env.reuse_outputs = reuse
     lengths = torch.cat(out["length"])
     no_obs = torch.zeros(0, policy.obs_dim, dtype=torch.float64)
     return Evaluation(

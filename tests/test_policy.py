@@ -1,7 +1,9 @@
+import numpy as np
 import pytest
+import threadpoolctl
 import torch
 
-from qe.policy import MLPPolicy
+from qe.policy import MLPPolicy, aligned
 
 
 @pytest.mark.parametrize(
@@ -40,14 +42,42 @@ def test_unknown_activation():
 
 @pytest.mark.parametrize("activation", ["tanh", "relu"])
 @pytest.mark.parametrize("k", [1, 3, 16])
-def test_bound_policy_gives_forward_bit_for_bit_and_sees_rewritten_rows(activation, k):
+def test_bound_policy_gives_forward_bit_for_bit_and_takes_new_jobs_in_place(activation, k):
     pol = MLPPolicy(7, 3, hidden=(16, 8), activation=activation)
     g = torch.Generator().manual_seed(k)
     params = torch.randn(k, pol.num_params, generator=g)
     obs = torch.randn(k, 7, generator=g)
-    bound = pol.bind(params)
+    bound = pol.bind(k)
+    for slot in range(k):
+        bound.load(slot, params[slot])
     assert torch.equal(bound(obs), pol(params, obs))
-    params[k - 1] = torch.randn(pol.num_params, generator=g)  # a slot takes a new job in place
-    bound.input.view(k, 7).copy_(obs)
+    params[k - 1] = torch.randn(pol.num_params, generator=g)  # a slot takes a new job
+    bound.load(k - 1, params[k - 1])
+    bound.input[...] = obs.numpy()
     assert torch.equal(bound.step(), pol(params, obs))
     assert bound.step().data_ptr() == bound.actions.data_ptr()  # written into the same buffer
+
+
+@pytest.mark.parametrize("obs_dim, act_dim", [(28, 8), (44, 17)])
+def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count_and_blas_thread_count(obs_dim, act_dim):
+    """The paper's 2 × 256 networks: episodes must not depend on K, the slot or the machine's cores."""
+    pol = MLPPolicy(obs_dim, act_dim)
+    theta = pol.init_params(torch.Generator().manual_seed(0))
+    obs = torch.randn(obs_dim, generator=torch.Generator().manual_seed(1))
+    alone = pol(theta[None], obs[None])[0]
+    for k in (2, 3, 5):
+        others = torch.randn(k, pol.num_params, generator=torch.Generator().manual_seed(k))
+        for slot in range(k):
+            params = others.clone()
+            params[slot] = theta
+            observations = torch.randn(k, obs_dim)
+            observations[slot] = obs
+            with threadpoolctl.threadpool_limits(2, user_api="blas"):  # forward holds BLAS to one thread
+                assert torch.equal(pol(params, observations)[slot], alone)
+
+
+def test_aligned_buffers_start_on_64_bytes():
+    for shape in [(1,), (7,), (28, 256), (3, 17)]:
+        array = aligned(shape, np.dtype(np.float32))
+        assert array.shape == shape and array.flags.c_contiguous and array.ctypes.data % 64 == 0
+        assert not array.any()

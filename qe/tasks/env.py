@@ -45,16 +45,18 @@ class EnvTask(Task):
         extra_keys: Sequence[str] = (),
         obs_norm: dict | None = None,
         auto_sizes: Sequence[int] = (1, 2, 4, 8),
-        calibration_steps: int = 600,
+        calibration_steps: int = 300,
         calibration_tolerance: float = 0.05,
+        calibration_rounds: int = 4,
     ) -> None:
         auto = batch_size == "auto"
         if not auto and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
             raise ValueError(f"batch_size must be a positive integer or 'auto', got {batch_size!r}")
-        if auto and (not auto_sizes or any(int(k) < 1 for k in auto_sizes) or calibration_steps < 1):
+        positive = auto_sizes and all(int(k) >= 1 for k in auto_sizes)
+        if auto and not (positive and calibration_steps >= 1 and calibration_rounds >= 1):
             raise ValueError(
-                f"batch_size 'auto' needs positive auto_sizes and calibration_steps, got {list(auto_sizes)} "
-                f"and {calibration_steps}"
+                "batch_size 'auto' needs positive auto_sizes, calibration_steps and calibration_rounds, got "
+                f"{list(auto_sizes)}, {calibration_steps} and {calibration_rounds}"
             )
         if auto and not 0.0 <= calibration_tolerance < 1.0:
             raise ValueError(f"calibration_tolerance must lie in [0, 1), got {calibration_tolerance}")
@@ -77,7 +79,11 @@ class EnvTask(Task):
         self.calibration: dict[int, float] | None = None  # env steps/s per slot count, if "auto"
         if auto:
             self.batch_size, self.calibration, self._env = calibrate_slots(
-                self, [int(k) for k in auto_sizes], int(calibration_steps), float(calibration_tolerance)
+                self,
+                [int(k) for k in auto_sizes],
+                int(calibration_steps),
+                float(calibration_tolerance),
+                int(calibration_rounds),
             )
             rates = ", ".join(f"K={k} {rate:,.0f}" for k, rate in self.calibration.items())
             log.info(f"{self.name}: batch_size auto chose {self.batch_size} slots (env steps/s: {rates})")
@@ -129,17 +135,19 @@ class EnvTask(Task):
 
 
 def calibrate_slots(
-    task: EnvTask, sizes: Sequence[int], steps: int, tolerance: float = 0.05, rounds: int = 2
+    task: EnvTask, sizes: Sequence[int], steps: int, tolerance: float = 0.05, rounds: int = 4
 ) -> tuple:
     """(K, rates, env): the smallest slot count of ``sizes`` whose env-steps/s rate on this core is within
     ``tolerance`` of the fastest's (timing noise on a shared machine is about that large, and fewer
     slots interleave fewer worlds and hold less memory), the best of ``rounds`` rates for each size,
     and the env of K slots.
 
-    Each round times every size in turn on the same work: about ``steps`` env steps of policies near
-    the task's initial one (offsets of 0.02), in episodes of at most 150 steps that end as the env ends
-    them, so resets count as in training. Timing noise can only pick a slower K, never change a result:
-    episodes do not depend on K.
+    Each round times every size in turn on the same work, starting one size later than the round before
+    (a slow minute of a shared machine then falls on different sizes): about ``steps`` env steps of
+    policies near the task's initial one (offsets of 0.02), in episodes of at most 150 steps that end as
+    the env ends them, so resets count as in training. Many short rounds and the best of each size's
+    resist noise better than few long ones (noise only slows a round). Timing noise can only pick a
+    slower K, never change a result: episodes do not depend on K.
     """
     cap = min(task.max_steps, 150)
     counts = {k: k * max(1, round(steps / (k * cap))) for k in sizes}
@@ -148,8 +156,8 @@ def calibrate_slots(
     offspring = theta + 0.02 * draws
     mean, std = task.obs_norm.frozen()
     rates: dict[int, float] = {}
-    for _ in range(rounds):
-        for k in sizes:
+    for round_ in range(rounds):
+        for k in (*sizes[round_ % len(sizes) :], *sizes[: round_ % len(sizes)]):
             env = task.make_env(k)  # one size's worlds alive at a time, so the peak memory is the largest's
             n = counts[k]
             jobs = Jobs(n, offspring.__getitem__, torch.arange(n), torch.zeros(n, dtype=torch.bool))

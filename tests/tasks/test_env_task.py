@@ -39,7 +39,8 @@ def test_auto_keeps_the_fastest_size_it_timed_and_changes_no_result():
     [
         ({"batch_size": 0}, "batch_size must be a positive integer or 'auto', got 0"),
         ({"batch_size": "many"}, "batch_size must be a positive integer or 'auto', got 'many'"),
-        ({"batch_size": "auto", "auto_sizes": [2, 0]}, "needs positive auto_sizes and calibration_steps"),
+        ({"batch_size": "auto", "auto_sizes": [2, 0]}, "got [2, 0], 300 and 4"),
+        ({"batch_size": "auto", "calibration_rounds": 0}, "needs positive auto_sizes, calibration_steps and"),
         ({"batch_size": "auto", "calibration_tolerance": 1.5}, "must lie in [0, 1), got 1.5"),
     ],
 )
