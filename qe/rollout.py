@@ -90,12 +90,12 @@ def stream_episodes(
     """Run the jobs ``work`` hands out, K at a time, refilling slots as episodes end. ``name`` names the
     env in the ``EpisodeError`` raised if it fails.
 
-    Beside the physics, a step is one batched policy forward and a few numpy calls (about 23 µs in all
-    for the Ant at K = 1 when the physics is stubbed out, ``README.md``): the per-slot bookkeeping is in
+    Beside the physics, a step is the K policies' forward and a few numpy calls (about 18 µs in all for
+    the Ant at K = 1 when the physics is stubbed out, ``README.md``): the per-slot bookkeeping is in
     numpy and touched only when an episode ends, the normalised observations and the actions are
-    written into buffers made once, the env is stepped with ``DirectStep``, and an env that offers it
-    (``reuse_outputs``, as ``BatchedGymEnv``) hands back the same output TensorDict every step, since
-    the loop copies whatever it keeps.
+    written into buffers made once (``BoundPolicy``'s), the env is stepped with ``DirectStep``, and an
+    env that offers it (``reuse_outputs``, as ``BatchedGymEnv``) hands back the same output TensorDict
+    every step, since the loop copies whatever it keeps.
     """
     k = 1 if env.batch_size == torch.Size([]) else env.batch_size[0]
     keys = (*RESULT_KEYS, *extra_keys)
@@ -185,6 +185,10 @@ def stream_episodes(
             # step), in the promoted dtype as torch computes it: the same bits.
             norm_np = forward.input if into_policy else norm.numpy()
             mean_np, std_np = obs_mean.to(dtype).numpy(), obs_std.to(dtype).numpy()
+            # With finite statistics and std > 0, finite observations normalise to finite values, so the
+            # NaN test of the normalised ones runs only where the observations were not seen to be finite.
+            stats_ok = bool(np.isfinite(mean_np).all() and np.isfinite(std_np).all() and (std_np > 0).all())
+            finite_obs = False  # the observations are known to be finite
             action, action_key = forward.actions.view(*env.batch_size, -1), env.action_key
             deadline = t + max_steps
             armed = None  # the state TensorDict that already holds the action buffer
@@ -199,7 +203,7 @@ def stream_episodes(
                 np.divide(norm_np, std_np, out=norm_np)
                 np.minimum(norm_np, obs_clip, out=norm_np)
                 np.maximum(norm_np, -obs_clip, out=norm_np)
-                if not math.isfinite(norm_np.sum()):
+                if not (finite_obs and stats_ok) and not math.isfinite(norm_np.sum()):
                     norm_np[np.isnan(norm_np)] = 0.0
                 if into_policy:
                     forward.step()
@@ -212,7 +216,8 @@ def stream_episodes(
                 nxt = td = step_env(td)
                 t += 1
                 obs, obs_np, done_np = read(nxt)
-                if t < deadline and math.isfinite(obs_np.sum()):
+                finite_obs = math.isfinite(obs_np.sum())
+                if t < deadline and finite_obs:
                     if not (done_np.any() if n_active == k else (done_np & active).any()):
                         continue
                 done = done_np & active
@@ -232,6 +237,7 @@ def stream_episodes(
                 if len(refilled):
                     td = reset(refilled, nxt)
                     obs, obs_np, _ = read(td)
+                    finite_obs = False
         finally:
             if reuse is not None:
                 env.reuse_outputs = reuse

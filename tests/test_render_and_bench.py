@@ -1,6 +1,7 @@
 """The render command on a real run, and the env benchmark's output format (not its speed)."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -120,6 +121,18 @@ def test_peers_benchmark_times_both_frameworks_on_one_problem(capsys):
         assert results[key] > 0
     ours, theirs = results["ours_steps_per_s"], results["evotorch_steps_per_s"]
     assert_ratio_of_rounded_rates(results["ratio_vs_evotorch"], ours, theirs)
+
+
+def test_policy_benchmark_times_every_form_alone_and_beside_the_physics(capsys):
+    from qe.bench.policy import main as bench_policy
+
+    results = bench_policy(["--slots", "2", "--steps", "20", "--rounds", "1"])
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == results
+    for robot in ("ant", "humanoid"):
+        assert results[f"{robot}_physics_us"] > 0
+        for form in ("numpy", "torch", "out_in"):
+            assert results[f"{robot}_{form}_us"] > 0
+            assert math.isfinite(results[f"{robot}_{form}_beside_us"])  # a difference: noise may make it < 0
 
 
 def test_torch_layout_is_torch_linears_parameter_order():

@@ -1,9 +1,13 @@
-"""Batched policy cost: ``python -m qe.bench policy``.
+"""The policy's cost per env step, beside the physics and alone: ``python -m qe.bench policy``.
 
-Times ``MLPPolicy.forward`` (weights stored in × out, row-vector × matrix per offspring) against the same
-networks with weights stored out × in (matrix × column vector, the layout of ``torch.nn.Linear``), for K
-offspring on the paper's 2 × 256 Ant and Humanoid policies, in one run. Between calls a 16 MiB buffer
-is touched, as the physics does in a rollout, so weights come from memory rather than cache.
+For the paper's 2 × 256 tanh Ant and Humanoid policies and K slots, three forms of the same K networks:
+``BoundPolicy.step`` (what the rollout loop runs: per slot, numpy row-vector × matrix products on weights
+stored in × out), torch's batched ``baddbmm`` on the same in × out weights (the loop's form before), and
+``baddbmm`` on weights stored out × in (``torch.nn.Linear``'s layout, matrix × column vector). Each is
+timed alone and between the steps of a real PyBullet world (one policy call, then K env steps of
+recorded actions, as the loop interleaves them), where what counts is the time it adds to the bare
+physics: the policy and the physics evict each other's working sets from the core's caches. Best of
+``--rounds`` interleaved rounds, µs per env step; a table, then one JSON line.
 """
 
 from __future__ import annotations
@@ -11,58 +15,101 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 
+import numpy as np
 import torch
 
-from qe.policy import MLPPolicy
+from envs.bullet import WalkerEnv
+from qe.policy import MLPPolicy, one_blas_thread
+
+ROBOTS = {"ant": (28, 8), "humanoid": (44, 17)}
 
 
-def out_in_forward(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-    """The same MLP with each W read as out × in (matrix × column vector)."""
-    h = obs.unsqueeze(-1)
+def torch_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> dict[str, Callable[[], None]]:
+    """The batched torch forms on preallocated buffers: in × out (``baddbmm`` of row vectors) and
+    out × in (``baddbmm`` of the transposed weights, made contiguous, on column vectors)."""
+    k = params.shape[0]
     last = len(policy.layers) - 1
-    for i, (w_off, n_in, n_out, b_off) in enumerate(policy.layers):
-        w = params[:, w_off:b_off].reshape(-1, n_out, n_in)
-        h = torch.baddbmm(params[:, b_off : b_off + n_out].unsqueeze(-1), w, h)
-        if i < last:
-            h = torch.tanh(h)
-    return h.squeeze(-1)
+    in_out, out_in = [], []
+    for w_off, n_in, n_out, b_off in policy.layers:
+        w = params[:, w_off:b_off].reshape(k, n_in, n_out)
+        b = params[:, b_off : b_off + n_out]
+        in_out.append((w, b.reshape(k, 1, n_out), torch.empty(k, 1, n_out)))
+        transposed = w.transpose(1, 2).contiguous()
+        out_in.append((transposed, b.reshape(k, n_out, 1).clone(), torch.empty(k, n_out, 1)))
+
+    def run(layers: list, h: torch.Tensor, rows: bool) -> None:
+        for i, (w, b, out) in enumerate(layers):
+            torch.baddbmm(b, h, w, out=out) if rows else torch.baddbmm(b, w, h, out=out)
+            if i < last:
+                out.tanh_()
+            h = out
+
+    return {
+        "torch": lambda: run(in_out, obs.reshape(k, 1, -1), True),
+        "out_in": lambda: run(out_in, obs.reshape(k, -1, 1), False),
+    }
 
 
-def us_per_env_step(fn, params: torch.Tensor, obs: torch.Tensor, calls: int, rounds: int = 5) -> float:
-    flush = torch.zeros(4 * 1024 * 1024)
-    best = float("inf")
+def per_step_us(robot: str, forms: dict, k: int, steps: int, rounds: int) -> dict[str, float]:
+    """Per form: µs per env step alone, and µs it adds to the bare physics (``{form}_beside``)."""
+    world = WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, ROBOTS[robot][1])).astype(np.float32)
+    calls = steps // k
+
+    def timed(policy: Callable[[], None] | None, physics: bool) -> float:
+        world.reset(seed=0)
+        start = time.perf_counter()
+        for call in range(calls):
+            if policy is not None:
+                policy()
+            if physics:
+                for a in actions[call * k : (call + 1) * k]:
+                    world.step(a)
+        return (time.perf_counter() - start) / (calls * k) * 1e6
+
+    best: dict[str, float] = {}
     for _ in range(rounds):
-        total = 0.0
-        for _ in range(calls):
-            flush.add_(1.0)
-            t0 = time.perf_counter()
-            fn(params, obs)
-            total += time.perf_counter() - t0
-        best = min(best, total / calls / params.shape[0] * 1e6)
-    return best
+        runs = {"physics": timed(None, True)}
+        for name, form in forms.items():
+            runs[name] = timed(form, False)
+            runs[f"{name}_with_physics"] = timed(form, True)
+        for name, value in runs.items():
+            best[name] = min(best.get(name, float("inf")), value)
+    world.close()
+    result = {"physics_us": best["physics"]}
+    for name in forms:
+        result[f"{name}_us"] = best[name]
+        result[f"{name}_beside_us"] = best[f"{name}_with_physics"] - best["physics"]
+    return result
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(prog="python -m qe.bench policy")
-    parser.add_argument("--slots", type=int, default=16, help="offspring stepped together (K)")
-    parser.add_argument("--calls", type=int, default=50)
+    parser.add_argument("--slots", type=int, default=1, help="policies computed per call (K)")
+    parser.add_argument("--steps", type=int, default=1000, help="env steps per timing")
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    result = {}
-    print(
-        f"{'policy':10s} {'in×out µs':>10s} {'out×in µs':>10s} {'ratio':>7s}   (per env step, K={args.slots})"
-    )
-    for name, (obs_dim, act_dim) in {"ant": (28, 8), "humanoid": (44, 17)}.items():
+    k = args.slots
+    result: dict[str, float] = {}
+    print(f"µs per env step, K={k}: alone / added beside the physics")
+    print(f"{'policy':10s} {'physics':>8s} {'numpy (loop)':>16s} {'torch in×out':>16s} {'torch out×in':>16s}")
+    for robot, (obs_dim, act_dim) in ROBOTS.items():
         policy = MLPPolicy(obs_dim, act_dim)
         gen = torch.Generator().manual_seed(0)
-        params = torch.stack([policy.init_params(gen) for _ in range(args.slots)])
-        obs = torch.randn(args.slots, obs_dim)
-        new = us_per_env_step(policy.forward, params, obs, args.calls)
-        old = us_per_env_step(lambda p, o, pol=policy: out_in_forward(pol, p, o), params, obs, args.calls)
-        print(f"{name:10s} {new:10.1f} {old:10.1f} {old / new:7.2f}")
-        result[f"{name}_us"] = round(new, 2)
-        result[f"{name}_out_in_us"] = round(old, 2)
-        result[f"{name}_speedup"] = round(old / new, 3)
+        params = torch.stack([policy.init_params(gen) for _ in range(k)])
+        obs = torch.randn(k, obs_dim, generator=gen)
+        bound = policy.bind(k)
+        for slot in range(k):
+            bound.load(slot, params[slot])
+        bound.input[...] = obs.numpy()
+        forms = {"numpy": bound.step, **torch_forms(policy, params, obs)}
+        with one_blas_thread():
+            figures = per_step_us(robot, forms, k, args.steps, args.rounds)
+        cells = [f"{figures[f'{n}_us']:6.1f} / {figures[f'{n}_beside_us']:6.1f}" for n in forms]
+        print(f"{robot:10s} {figures['physics_us']:8.1f} " + " ".join(f"{c:>16s}" for c in cells))
+        result.update({f"{robot}_{key}": round(value, 2) for key, value in figures.items()})
     print(json.dumps(result))
     return result
