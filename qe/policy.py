@@ -81,59 +81,61 @@ class BoundPolicy:
     """K policies for the rollout loop's every step: slot i holds one parameter vector (``load``).
 
     ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
-    ``actions`` (K, act_dim, a tensor over numpy memory). Each slot is its own chain of numpy row-vector
-    × matrix products and in-place activations on buffers made once: interleaved with the physics this
-    costs the Ant about 17 µs per step against about 30 µs for torch's batched ``baddbmm`` on the same
-    weights (``README.md``; torch's per-op dispatch evicts more of the physics' working set), and it
-    computes every slot alike. That needs the same kernel path for every slot whatever K: every buffer
-    starts on a 64-byte boundary (BLAS kernels treat a misaligned head with other code) and the products
-    run on one BLAS thread (``one_blas_thread``; a threaded product splits the rows by thread count).
+    ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one stacked numpy ``matmul`` of K
+    row vectors by K matrices (in C, one BLAS vector × matrix product per slot), one bias add and one
+    in-place activation, on buffers made once: beside the physics this costs the Ant about 13 µs per step
+    at K = 1, against about 27 µs for torch's batched ``baddbmm`` on the same weights (``python -m
+    qe.bench policy``; torch's per-op dispatch runs far more code), and it is faster alone too, at any K.
+    Every slot is computed alike whatever K: the same product per slot, each slot's weights starting on
+    a 64-byte boundary (BLAS kernels may treat a misaligned head with other code), on one BLAS thread
+    (``one_blas_thread``; a threaded product splits the work by thread count). Measured here, neither
+    alignment nor threads change OpenBLAS's bits; nothing promises it elsewhere.
     """
 
     def __init__(self, policy: MLPPolicy, slots: int, dtype: torch.dtype = torch.float32) -> None:
         np_dtype = torch.empty(0, dtype=dtype).numpy().dtype
         self.policy, self.slots = policy, int(slots)
-        width = -(-policy.obs_dim // 16) * 16  # input rows padded so that each starts aligned
-        self._input = aligned((self.slots, width), np_dtype)
-        self.input = self._input[:, : policy.obs_dim]
-        # per slot and layer: W (in, out), b (out,), the layer's output (out,)
-        self._weights = [
-            [
-                (aligned((n_in, n_out), np_dtype), aligned((n_out,), np_dtype), aligned((n_out,), np_dtype))
-                for _, n_in, n_out, _ in policy.layers
-            ]
-            for _ in range(self.slots)
+        k = self.slots
+        self._input = np.zeros((k, 1, policy.obs_dim), np_dtype)
+        self.input = self._input.reshape(k, policy.obs_dim)
+        # per layer: W (K, in, out), b (K, 1, out), the layer's output (K, 1, out)
+        self._layers = [
+            (stacked(k, n_in, n_out, np_dtype), *(np.zeros((k, 1, n_out), np_dtype) for _ in range(2)))
+            for _, n_in, n_out, _ in policy.layers
         ]
-        self._actions = np.zeros((self.slots, policy.act_dim), np_dtype)
-        self.actions = torch.from_numpy(self._actions)
+        self.actions = torch.from_numpy(self._layers[-1][2].reshape(k, policy.act_dim))
         self._act = ACTIVATIONS[policy.activation]
 
     def load(self, slot: int, theta: Tensor) -> None:
         """Copy one parameter vector (num_params,) into ``slot``."""
         flat = theta.detach().to("cpu").numpy()
-        layers = zip(self.policy.layers, self._weights[slot], strict=True)
-        for (w_off, n_in, n_out, b_off), (w, b, _) in layers:
-            w[...] = flat[w_off:b_off].reshape(n_in, n_out)
-            b[...] = flat[b_off : b_off + n_out]
+        for (w_off, n_in, n_out, b_off), (w, b, _) in zip(self.policy.layers, self._layers, strict=True):
+            w[slot] = flat[w_off:b_off].reshape(n_in, n_out)
+            b[slot, 0] = flat[b_off : b_off + n_out]
 
     def step(self) -> Tensor:
         """Actions (K, act_dim) for the observations in ``input``."""
-        last = len(self.policy.layers) - 1
-        for slot, layers in enumerate(self._weights):
-            h = self._input[slot, : self.policy.obs_dim]
-            for i, (w, b, out) in enumerate(layers):
-                np.matmul(h, w, out=out)
-                np.add(out, b, out=out)
-                if i < last:
-                    self._act(out, out=out)
-                h = out
-            self._actions[slot] = h
+        h = self._input
+        last = len(self._layers) - 1
+        for i, (w, b, out) in enumerate(self._layers):
+            np.matmul(h, w, out=out)
+            np.add(out, b, out=out)
+            if i < last:
+                self._act(out, out=out)
+            h = out
         return self.actions
 
     def __call__(self, obs: Tensor) -> Tensor:
         """Actions (K, act_dim) for observations (K, obs_dim), written into ``actions``."""
         self.input[...] = obs.reshape(self.slots, -1).numpy()
         return self.step()
+
+
+def stacked(slots: int, rows: int, cols: int, dtype: np.dtype) -> np.ndarray:
+    """A zeroed (slots, rows, cols) array whose every slot's matrix starts on a 64-byte boundary."""
+    size, itemsize = rows * cols, np.dtype(dtype).itemsize
+    stride = -(-size * itemsize // 64) * 64 // itemsize
+    return aligned((slots, stride), dtype)[:, :size].reshape(slots, rows, cols)  # a view: splits an axis
 
 
 def aligned(shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:

@@ -3,7 +3,7 @@ import pytest
 import threadpoolctl
 import torch
 
-from qe.policy import MLPPolicy, aligned
+from qe.policy import MLPPolicy, aligned, stacked
 
 
 @pytest.mark.parametrize(
@@ -58,14 +58,18 @@ def test_bound_policy_gives_forward_bit_for_bit_and_takes_new_jobs_in_place(acti
     assert bound.step().data_ptr() == bound.actions.data_ptr()  # written into the same buffer
 
 
-@pytest.mark.parametrize("obs_dim, act_dim", [(28, 8), (44, 17)])
-def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count_and_blas_thread_count(obs_dim, act_dim):
-    """The paper's 2 × 256 networks: episodes must not depend on K, the slot or the machine's cores."""
-    pol = MLPPolicy(obs_dim, act_dim)
+SHAPES = [(28, 8, (256, 256)), (44, 17, (256, 256)), (5, 3, (7, 9))]
+
+
+@pytest.mark.parametrize("obs_dim, act_dim, hidden", SHAPES)
+def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count_or_blas_threads(obs_dim, act_dim, hidden):
+    """The paper's 2 × 256 networks (and one whose slots need padding to align): episodes must not depend
+    on K, the slot or the machine's cores."""
+    pol = MLPPolicy(obs_dim, act_dim, hidden=hidden)
     theta = pol.init_params(torch.Generator().manual_seed(0))
     obs = torch.randn(obs_dim, generator=torch.Generator().manual_seed(1))
     alone = pol(theta[None], obs[None])[0]
-    for k in (2, 3, 5):
+    for k in (2, 3, 5, 64):
         others = torch.randn(k, pol.num_params, generator=torch.Generator().manual_seed(k))
         for slot in range(k):
             params = others.clone()
@@ -81,3 +85,9 @@ def test_aligned_buffers_start_on_64_bytes():
         array = aligned(shape, np.dtype(np.float32))
         assert array.shape == shape and array.flags.c_contiguous and array.ctypes.data % 64 == 0
         assert not array.any()
+    for rows, cols in [(5, 3), (28, 256), (256, 17)]:
+        matrices = stacked(4, rows, cols, np.dtype(np.float32))
+        assert matrices.shape == (4, rows, cols) and not matrices.any()
+        assert all(matrices[slot].ctypes.data % 64 == 0 for slot in range(4))
+        matrices[1] = 1.0  # a view: writing a slot leaves the others as they were
+        assert matrices[1].all() and not matrices[0].any() and not matrices[2].any()
