@@ -17,8 +17,8 @@ class MLPPolicy:
     """obs → hidden → act → … → actions, linear output (the env clips), as in the paper.
 
     Parameters are one flat vector per policy: for each layer W (in × out, row-major) then b (out), so a
-    layer is one row-vector × matrix product that reads the weights once, contiguously (twice as fast
-    as the out × in matrix-vector form of ``torch.nn.Linear``: ``python -m qe.bench policy``).
+    layer is one row-vector × matrix product that reads the weights once, contiguously (``python -m
+    qe.bench policy`` times it against the out × in form of ``torch.nn.Linear``).
     ``forward`` runs K networks on K observations; the rollout loop keeps K of them loaded (``bind``).
     """
 
@@ -83,9 +83,9 @@ class BoundPolicy:
     ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
     ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one stacked numpy ``matmul`` of K
     row vectors by K matrices (in C, one BLAS vector × matrix product per slot), one bias add and one
-    in-place activation, on buffers made once: beside the physics this costs the Ant about 13 µs per step
-    at K = 1, against about 27 µs for torch's batched ``baddbmm`` on the same weights (``python -m
-    qe.bench policy``; torch's per-op dispatch runs far more code), and it is faster alone too, at any K.
+    in-place activation, on buffers made once: beside the physics this adds 13–19 µs to an Ant step at
+    K = 1, against 27–36 µs for torch's batched ``baddbmm`` on the same weights (``python -m qe.bench
+    policy``; torch's per-op dispatch runs far more code), and it is faster alone too, at any K.
     Every slot is computed alike whatever K: the same product per slot, each slot's weights starting on
     a 64-byte boundary (BLAS kernels may treat a misaligned head with other code), on one BLAS thread
     (``one_blas_thread``; a threaded product splits the work by thread count). Measured here, neither

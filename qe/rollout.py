@@ -90,7 +90,7 @@ def stream_episodes(
     """Run the jobs ``work`` hands out, K at a time, refilling slots as episodes end. ``name`` names the
     env in the ``EpisodeError`` raised if it fails.
 
-    Beside the physics, a step is the K policies' forward and a few numpy calls (about 18 µs in all for
+    Beside the physics, a step is the K policies' forward and a few numpy calls (about 17 µs in all for
     the Ant at K = 1 when the physics is stubbed out, ``README.md``): the per-slot bookkeeping is in
     numpy and touched only when an episode ends, the normalised observations and the actions are
     written into buffers made once (``BoundPolicy``'s), the env is stepped with ``DirectStep``, and an
@@ -174,7 +174,7 @@ def stream_episodes(
             seen[:] = state, (obs, obs.numpy(), state.get("done").reshape(k).numpy())
         return seen[1]
 
-    with one_blas_thread():  # BoundPolicy: the same bits on any machine
+    with one_blas_thread():  # BoundPolicy: the same bits whatever the cores
         try:
             td = reset(np.flatnonzero(active), None)
             obs, obs_np, _ = read(td)

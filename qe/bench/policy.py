@@ -1,13 +1,13 @@
 """The policy's cost per env step, beside the physics and alone: ``python -m qe.bench policy``.
 
 For the paper's 2 × 256 tanh Ant and Humanoid policies and K slots, three forms of the same K networks:
-``BoundPolicy.step`` (what the rollout loop runs: per slot, numpy row-vector × matrix products on weights
-stored in × out), torch's batched ``baddbmm`` on the same in × out weights (the loop's form before), and
-``baddbmm`` on weights stored out × in (``torch.nn.Linear``'s layout, matrix × column vector). Each is
-timed alone and between the steps of a real PyBullet world (one policy call, then K env steps of
-recorded actions, as the loop interleaves them), where what counts is the time it adds to the bare
-physics: the policy and the physics evict each other's working sets from the core's caches. Best of
-``--rounds`` interleaved rounds, µs per env step; a table, then one JSON line.
+``BoundPolicy.step`` (what the rollout loop runs: numpy's stacked ``matmul`` of K row vectors by K
+matrices stored in × out), torch's batched ``baddbmm`` on the same in × out weights (the loop's form
+before), and ``baddbmm`` on weights stored out × in (``torch.nn.Linear``'s layout, matrix × column
+vector). Each is timed alone and between the steps of a real PyBullet world (one policy call, then K
+env steps of uniform random actions, as the loop interleaves them), where what counts is the time it
+adds to the bare physics: the policy and the physics evict each other's working sets from the core's
+caches. Best of ``--rounds`` interleaved rounds, µs per env step; a table, then one JSON line.
 """
 
 from __future__ import annotations
