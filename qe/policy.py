@@ -65,8 +65,7 @@ class MLPPolicy:
         """Actions (K, act_dim) of K policies ``params`` (K, num_params) on observations (K, obs_dim),
         computed as the rollout loop computes them (``BoundPolicy``), bit for bit."""
         bound = self.bind(params.shape[0], params.dtype)
-        for slot, theta in enumerate(params):
-            bound.load(slot, theta)
+        bound.load(np.arange(params.shape[0]), params)
         with one_blas_thread():
             return bound(obs).clone()
 
@@ -78,7 +77,7 @@ class MLPPolicy:
 
 
 class BoundPolicy:
-    """K policies for the rollout loop's every step: slot i holds one parameter vector (``load``).
+    """K policies for the rollout loop's every step: each slot holds one parameter vector (``load``).
 
     ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
     ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one stacked numpy ``matmul`` of K
@@ -106,12 +105,13 @@ class BoundPolicy:
         self.actions = torch.from_numpy(self._layers[-1][2].reshape(k, policy.act_dim))
         self._act = ACTIVATIONS[policy.activation]
 
-    def load(self, slot: int, theta: Tensor) -> None:
-        """Copy one parameter vector (num_params,) into ``slot``."""
-        flat = theta.detach().to("cpu").numpy()
+    def load(self, slots: np.ndarray, params: Tensor) -> None:
+        """Copy the parameter vectors ``params`` (n, num_params) into the n ``slots``."""
+        flat = params.detach().to("cpu").numpy()
+        n = len(flat)
         for (w_off, n_in, n_out, b_off), (w, b, _) in zip(self.policy.layers, self._layers, strict=True):
-            w[slot] = flat[w_off:b_off].reshape(n_in, n_out)
-            b[slot, 0] = flat[b_off : b_off + n_out]
+            w[slots] = flat[:, w_off:b_off].reshape(n, n_in, n_out)
+            b[slots, 0] = flat[:, b_off : b_off + n_out]
 
     def step(self) -> Tensor:
         """Actions (K, act_dim) for the observations in ``input``."""

@@ -44,19 +44,19 @@ def render_policy(run: Path, out: Path, seed: int = 0, frame_every: int = 10, ma
     norm = task.obs_norm
     mean, std = norm.frozen()
     policy = task.policy.bind(1)  # the centre, loaded once, computed as in training
-    policy.load(0, best_center(state))
+    policy.load(np.arange(1), best_center(state)[None])
     env = gym.make(cfg.env.id, render_mode="rgb_array")
     obs, info = env.reset(seed=seed)
     frames = [env.render()]
-    for t in range(max_steps):
-        o = norm.normalize(torch.as_tensor(obs, dtype=torch.float32)[None], mean, std)
-        with one_blas_thread():
+    with one_blas_thread():
+        for t in range(max_steps):
+            o = norm.normalize(torch.as_tensor(obs, dtype=torch.float32)[None], mean, std)
             action = policy(o)[0].numpy().copy()
-        obs, _, terminated, truncated, info = env.step(action)
-        if (t + 1) % frame_every == 0:
-            frames.append(env.render())
-        if terminated or truncated:
-            break
+            obs, _, terminated, truncated, info = env.step(action)
+            if (t + 1) % frame_every == 0:
+                frames.append(env.render())
+            if terminated or truncated:
+                break
     frames.append(env.render())
     env.close()
     images = [Image.fromarray(np.asarray(f)) for f in frames]

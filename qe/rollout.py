@@ -123,8 +123,7 @@ def stream_episodes(
             numbers, rows = new.numpy(), torch.from_numpy(slots)
             slot_job[slots], active[slots], slot_start[slots] = numbers, True, t
             invalid[slots], recording[slots] = False, job_records[numbers]
-            for slot, theta in zip(slots.tolist(), jobs.params(new), strict=True):
-                forward.load(slot, theta)
+            forward.load(slots, jobs.params(new))
             obs_sum[rows] = 0.0
             obs_sumsq[rows] = 0.0
         n_active, n_recording = int(active.sum()), int(recording.sum())

@@ -48,11 +48,10 @@ def test_bound_policy_gives_forward_bit_for_bit_and_takes_new_jobs_in_place(acti
     params = torch.randn(k, pol.num_params, generator=g)
     obs = torch.randn(k, 7, generator=g)
     bound = pol.bind(k)
-    for slot in range(k):
-        bound.load(slot, params[slot])
+    bound.load(np.arange(k), params)
     assert torch.equal(bound(obs), pol(params, obs))
     params[k - 1] = torch.randn(pol.num_params, generator=g)  # a slot takes a new job
-    bound.load(k - 1, params[k - 1])
+    bound.load(np.array([k - 1]), params[k - 1 :])
     bound.input[...] = obs.numpy()
     assert torch.equal(bound.step(), pol(params, obs))
     assert bound.step().data_ptr() == bound.actions.data_ptr()  # written into the same buffer

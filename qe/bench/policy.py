@@ -41,7 +41,10 @@ def torch_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> d
 
     def run(layers: list, h: torch.Tensor, rows: bool) -> None:
         for i, (w, b, out) in enumerate(layers):
-            torch.baddbmm(b, h, w, out=out) if rows else torch.baddbmm(b, w, h, out=out)
+            if rows:
+                torch.baddbmm(b, h, w, out=out)
+            else:
+                torch.baddbmm(b, w, h, out=out)
             if i < last:
                 out.tanh_()
             h = out
@@ -102,8 +105,7 @@ def main(argv: list[str] | None = None) -> dict:
         params = torch.stack([policy.init_params(gen) for _ in range(k)])
         obs = torch.randn(k, obs_dim, generator=gen)
         bound = policy.bind(k)
-        for slot in range(k):
-            bound.load(slot, params[slot])
+        bound.load(np.arange(k), params)
         bound.input[...] = obs.numpy()
         forms = {"numpy": bound.step, **torch_forms(policy, params, obs)}
         with one_blas_thread():
