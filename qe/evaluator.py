@@ -2,10 +2,14 @@
 
 Every rank derives the same jobs from (seed, generation); each claims jobs dynamically from a shared
 counter, evaluates them, and the per-job results are gathered so that every rank holds all of them,
-in job order. Parameters never travel: only fitness, BC, extras and recorded observation sums do.
+in job order. Parameters never travel: only fitness, BC, extras, recorded observation sums and each
+rank's busy seconds do (``balance``: how evenly the ranks shared the work, since the generation waits
+for the last of them).
 """
 
 from __future__ import annotations
+
+import time
 
 import torch
 from torch import Tensor
@@ -35,6 +39,7 @@ class Evaluator:
         timeout_s: float | None = None,
     ) -> None:
         self.task, self.noise, self.context, self.timeout_s = task, noise, context, timeout_s
+        self.balance = 1.0  # of the last run: mean over ranks of their busy seconds / the longest's
 
     def generation(
         self,
@@ -84,14 +89,19 @@ class Evaluator:
     def run(self, jobs: Jobs, key: str, generation: int) -> Evaluation:
         ctx = self.context
         if ctx is None or ctx.world == 1:
+            self.balance = 1.0
             return assemble([self.task.evaluate(jobs, LocalWork(jobs.total))], jobs.total)
         work = StoreWork(ctx.store, key, jobs.total)
+        start = time.perf_counter()
         part = self.task.evaluate(jobs, work)
+        busy = time.perf_counter() - start
         ctx.bytes_sent += work.bytes_sent
         ctx.store.set(f"{key}/done/{ctx.rank}", "1")
         try:
-            parts = ctx.all_gather(part)
+            gathered = ctx.all_gather((part, busy))
         except RuntimeError as err:
             stopping.check()  # a stop signal reached the other ranks too, and they left the gather
             raise EvaluationError(silent_ranks(ctx, key, generation, self.timeout_s)) from err
-        return assemble(parts, jobs.total)
+        seconds = [b for _, b in gathered]
+        self.balance = sum(seconds) / (len(seconds) * max(seconds)) if max(seconds) > 0 else 1.0
+        return assemble([p for p, _ in gathered], jobs.total)

@@ -26,6 +26,11 @@ from .outputs import RunOutputs
 from .selection import Selection
 from .tasks import Evaluation, Task
 
+# The metrics row's entries measured on the clock (they differ between runs of the same seeds):
+# ``eval_balance`` is the mean over ranks of their busy seconds in the generation's evaluation over the
+# longest's (1 with one rank; the generation waits for the last rank, so 1 − it is the tail's idle share).
+TIMING_KEYS = ("wall_s", "steps_per_s", "eval_balance")
+
 
 def population_metrics(ev: Evaluation) -> dict:
     """Summaries over the valid offspring: mean/max fitness, evolvability = trace of the BC covariance,
@@ -142,10 +147,12 @@ class Trainer:
         offspring = self.es.ask(agent.center, self.seed, g)
         if self.meta.size == 1:
             ev, center_ev = self.evaluator.generation(offspring, self.seed, g, self.center_episodes)
+            balance = self.evaluator.balance
             self.selection.observe(center_ev, g)
             steps += center_ev.steps
         else:  # the chosen agent's centre was measured when it was created or last updated
             ev, _ = self.evaluator.generation(offspring, self.seed, g, 0)
+            balance = self.evaluator.balance
             center_ev = agent.measured
         if not bool(valid_mask(ev).any()):
             raise EvaluationError(
@@ -173,6 +180,7 @@ class Trainer:
             env_steps=self.env_steps,
             wall_s=round(self.wall_s, 4),
             steps_per_s=round(steps / dt, 1) if dt > 0 else 0.0,
+            eval_balance=round(balance, 4),
             **self.selection.metrics(),
         )
         if self.meta.size > 1:

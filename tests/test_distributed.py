@@ -15,11 +15,10 @@ from torch.distributed import TCPStore
 
 from qe.distributed import DistContext, main_store
 from qe.meta import best_center
+from qe.trainer import TIMING_KEYS
 from qe.work import LocalWork, StoreWork
 
 from .conftest import FAST, ROOT, run_cli
-
-TIMING = {"wall_s", "steps_per_s"}
 
 
 def free_port() -> int:
@@ -28,10 +27,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def read_rows(run_dir) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
 def outcome(run_dir):
-    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    rows = read_rows(run_dir)
     center = best_center(torch.load(run_dir / "checkpoint.pt", weights_only=False))
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows], center
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows], center
 
 
 def test_store_work_hands_out_every_job_once():
@@ -85,6 +88,9 @@ def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
         assert out.returncode == 0, out.stderr
     (m1, c1), (m2, c2) = outcome(tmp_path / "w1"), outcome(tmp_path / "w2")
     assert m1 == m2 and torch.equal(c1, c2)
+    balance = {w: [r["eval_balance"] for r in read_rows(tmp_path / f"w{w}")] for w in (1, 2)}
+    assert balance[1] == [1.0] * 4  # one rank: nothing to wait for
+    assert len(balance[2]) == 4 and all(0 < b <= 1 for b in balance[2])  # mean busy / longest busy
 
 
 def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path):

@@ -11,10 +11,10 @@ from qe.evaluation import Evaluation
 from qe.meta import Agent, MetaPopulation, agents_state, best_center
 from qe.outputs import RunOutputs
 from qe.seeding import INIT_STREAM, generator
+from qe.trainer import TIMING_KEYS
 
 from .conftest import POINT_FAST, run_cli
 
-TIMING = {"wall_s", "steps_per_s"}
 NS = ("objective=novelty", "objective.agents=3", *POINT_FAST, "output.histogram=false")
 
 
@@ -112,7 +112,7 @@ def test_each_generation_updates_only_the_chosen_agent(compose_cfg, tmp_path):
 
 def test_a_meta_population_run_is_the_same_with_two_workers_and_across_a_resume(compose_cfg, tmp_path):
     def rows(trainer):
-        return [{k: v for k, v in r.items() if k not in TIMING} for r in trainer.outputs.read_metrics()]
+        return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in trainer.outputs.read_metrics()]
 
     one = train(compose_cfg(*NS, "generations=6"), str(tmp_path / "one"))
     two = train(compose_cfg(*NS, "generations=6", "workers=2"), str(tmp_path / "two"))

@@ -8,17 +8,17 @@ import pytest
 import torch
 
 from qe.cli import train
+from qe.trainer import TIMING_KEYS
 
 from .conftest import NOVELTY_OBJECTIVES, POINT_FAST, run_cli
 from .loggers import wandb_records
 
-TIMING = {"wall_s", "steps_per_s"}
 CONTI = ("novelty", "novelty_fitness", "novelty_fitness_adaptive")
 NSRA = ("objective=novelty_fitness_adaptive", "objective.ranker.patience=1", "objective.ranker.delta=0.3")
 
 
 def rows_of(trainer):
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in trainer.outputs.read_metrics()]
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in trainer.outputs.read_metrics()]
 
 
 @pytest.mark.parametrize("objective", NOVELTY_OBJECTIVES)

@@ -19,18 +19,18 @@ from qe.outputs import RunOutputs
 from qe.rankers import ScalarRanker
 from qe.selection import Selection
 from qe.tasks import Evaluation
+from qe.trainer import TIMING_KEYS
 
 from .conftest import FAST, ROOT, run_cli
 from .test_distributed import free_port
 
-TIMING = {"wall_s", "steps_per_s"}
 SLOW_ENOUGH = [*FAST, "generations=12", "population=200"]  # ~0.1 s a generation: time to hit it
 
 
 def outcome(run_dir):
     rows = RunOutputs(run_dir).read_metrics()
     center = best_center(torch.load(run_dir / "checkpoint.pt", weights_only=False))
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows], center
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows], center
 
 
 def start(*args, **kw):

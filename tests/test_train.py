@@ -9,10 +9,10 @@ import torch
 
 from qe.cli import train
 from qe.seeding import INIT_STREAM, generator
+from qe.trainer import TIMING_KEYS
 
 from .conftest import FAST, OBJECTIVES, POINT_ENVS, POINT_FAST, run_cli
 
-TIMING = {"wall_s", "steps_per_s"}
 REQUIRED = {
     "generation",
     "fitness_mean",
@@ -27,7 +27,7 @@ REQUIRED = {
 
 
 def strip_timing(rows):
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
 
 
 @pytest.mark.parametrize("env", POINT_ENVS)

@@ -8,15 +8,15 @@ from qe.build import ConfigError
 from qe.cli import train
 from qe.outputs import RunOutputs
 from qe.seeding import INIT_STREAM, generator
+from qe.trainer import TIMING_KEYS
 
 from .conftest import POINT_FAST, run_cli
 
-TIMING = {"wall_s", "steps_per_s"}
 STATEFUL = ("objective=es", "objective.objectives.fitness._target_=tests.stateful_objectives.ArchiveBonus")
 
 
 def rows_of(trainer):
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in trainer.outputs.read_metrics()]
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in trainer.outputs.read_metrics()]
 
 
 def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):

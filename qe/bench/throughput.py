@@ -1,17 +1,19 @@
 """Training throughput against the physics: ``python -m qe.bench throughput``.
 
 In one run, for each robot (the Ant and the Humanoid): (1) real training generations of ES (episodes of
-``--steps``, 1000 by default, falls not ending them, so the work is fixed; ``--episodes`` per worker)
-with 1 and 2 workers, as env-steps/s, the slot count K chosen by ``batch_size: auto`` (or ``--batch``);
-(2) the bare ``env.step`` loop of the same robot on as many cores, one process per core, replaying the very
-episodes of the 1-worker run (same reset seeds and actions, so the same physics; the physics' cost
-depends on the actions), the same episodes K at a time in K worlds stepped in turn as a worker steps
+``--steps``, 1000 by default, falls not ending them, so the work is fixed; ``--episodes`` per worker) with 1
+and 2 workers, as env-steps/s over the generations after the first (the first, a process's warm-up, is not
+timed), the slot count K chosen by ``batch_size: auto`` (or ``--batch``), and the 2-worker runs'
+``eval_balance`` (mean busy / longest busy rank: what waiting for the last rank leaves); (2) the bare
+``env.step`` loop of the same robot on as many cores, one process per core, replaying the very episodes of
+the timed generations of the 1-worker run (same reset seeds and actions, so the same physics; the physics'
+cost depends on the actions), the same episodes K at a time in K worlds stepped in turn as a worker steps
 its K slots (what interleaving the worlds costs the physics, without any policy or wrapper), and for
-reference uniform random actions on one core; (3) once, the non-rollout part of a generation at paper
-scale (P = 10,000, 82,193 parameters: noise offsets, episode seeds, scores, NSGA-II ranking, gradient,
-Adam, metrics) on one core; (4) peak RSS per worker and the bytes all ranks send per generation, for
-the robot runs and for one P = 10,000 point-robot generation; (5) with ``--sweep 1,2,4``: the 1-worker
-training rate with each of those slot counts on the same population, against the same bare rate.
+reference uniform random actions on one core; (3) once, the non-rollout part of a generation at paper scale
+(P = 10,000, 82,193 parameters: noise offsets, episode seeds, scores, NSGA-II ranking, gradient, Adam,
+metrics) on one core; (4) peak RSS per worker and the bytes all ranks send per generation, for the robot
+runs and for one P = 10,000 point-robot generation; (5) with ``--sweep 1,2,4``: the 1-worker training rate
+with each of those slot counts on the same population, against the same bare rate.
 Training and bare rates are the best of ``--rounds`` interleaved rounds (``robot_figures``).
 ``ratio_1w`` and ``scaling_2w`` are the smaller of the robots'. Prints a table, then one JSON line.
 """
@@ -69,12 +71,14 @@ RECORDED: list[tuple[int, list[np.ndarray]]] = []
 
 
 def training_episodes(robot: str, generations: int, batch: int, episodes: int, steps: int) -> list:
-    """(reset seed, actions) of every episode of the 1-worker benchmark run, recorded in a rerun of it
-    (the run is deterministic), so the bare loop can replay exactly the physics that training did."""
+    """(reset seed, actions) of every episode of the timed generations of the 1-worker benchmark run,
+    recorded in a rerun of it (the run is deterministic), so the bare loop can replay exactly the physics
+    that training did. The first generation's ``episodes`` episodes come first, and are left out."""
     RECORDED.clear()
     extra = [f"env.task.make_env._target_={__name__}.RecordingGymEnv"]
     training_rate(robot, 1, generations, str(batch), episodes, steps, extra)
-    return [(seed, np.stack(actions)) for seed, actions in RECORDED if actions]
+    stepped = [(seed, np.stack(actions)) for seed, actions in RECORDED if actions]
+    return stepped[episodes:]
 
 
 def _bare_rate(robot: str, episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
@@ -108,7 +112,8 @@ def training_rate(
     robot: str, workers: int, generations: int, batch: str, episodes: int, steps: int, extra: list[str] = ()
 ) -> dict:
     """A population plus 2 centre episodes that give each worker ``episodes`` episodes, on ``batch``
-    slots per worker (a number, or ``auto``): env steps/s, bytes sent, peak RSS and the slot count."""
+    slots per worker (a number, or ``auto``): env steps/s and mean ``eval_balance`` over the generations
+    after the first, bytes sent, peak RSS and the slot count."""
     torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
     population = episodes * workers - 2
     overrides = [
@@ -122,12 +127,13 @@ def training_rate(
     with tempfile.TemporaryDirectory() as run_dir:
         trainer = train(cfg, run_dir)
         rows = trainer.outputs.read_metrics()
-    steps = sum(r["env_steps"] - (rows[i - 1]["env_steps"] if i else 0) for i, r in enumerate(rows))
-    wall = rows[-1]["wall_s"]
+    timed = rows[1:]
+    steps, wall = rows[-1]["env_steps"] - rows[0]["env_steps"], rows[-1]["wall_s"] - rows[0]["wall_s"]
     rss_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {
         "steps_per_s": steps / wall,
+        "balance": sum(r["eval_balance"] for r in timed) / len(timed),
         "bytes_per_gen": bytes_sent(trainer, workers) / max(len(rows), 1),
         "peak_rss_mib": max(rss_self, rss_children if workers > 1 else 0.0),
         "batch": trainer.task.batch_size,
@@ -217,6 +223,7 @@ def robot_figures(robot: str, args) -> dict:
         "ratio_1w_vs_random_actions": round(one["steps_per_s"] / bare_random, 3),
         "ratio_1w_vs_k_worlds": round(one["steps_per_s"] / bare_worlds, 3),
         "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
+        "eval_balance_2w": round(two["balance"], 3),  # scaling_2w ≈ 2 × this × a worker's own rate ratio
         "bare_scaling_2core": round(bare2 / bare1, 3),  # what the machine's 2 cores give the physics alone
         "peak_rss_mib": round(peak_rss, 1),
         "bytes_per_gen": int(two["bytes_per_gen"]),
@@ -232,9 +239,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--robots", type=lambda text: text.split(","), default=["ant", "humanoid"])
     parser.add_argument("--batch", default="auto", help="env slots per worker: a number, or auto")
     parser.add_argument("--episodes", type=int, default=8, help="episodes per worker and generation")
-    parser.add_argument("--generations", type=int, default=2)
+    parser.add_argument("--generations", type=int, default=3, help="per run; the first is not timed")
     parser.add_argument("--steps", type=int, default=1000, help="env steps per episode (the env's limit)")
-    parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds of training and bare rates")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds of training and bare rates")
     parser.add_argument(
         "--sweep",
         type=lambda text: [int(k) for k in text.split(",")],
@@ -242,6 +249,8 @@ def main(argv: list[str] | None = None) -> dict:
         help="also train with 1 worker and each of these slot counts, e.g. 1,2,4,8 (the same population)",
     )
     args = parser.parse_args(argv)
+    if args.generations < 2:
+        parser.error(f"--generations {args.generations}: at least 2 (the first is not timed)")
     robots = {robot: robot_figures(robot, args) for robot in args.robots}
     update = paper_update()
     result = {
