@@ -147,13 +147,12 @@ class Trainer:
         offspring = self.es.ask(agent.center, self.seed, g)
         if self.meta.size == 1:
             ev, center_ev = self.evaluator.generation(offspring, self.seed, g, self.center_episodes)
-            balance = self.evaluator.balance
             self.selection.observe(center_ev, g)
             steps += center_ev.steps
         else:  # the chosen agent's centre was measured when it was created or last updated
             ev, _ = self.evaluator.generation(offspring, self.seed, g, 0)
-            balance = self.evaluator.balance
             center_ev = agent.measured
+        balance = self.evaluator.balance  # of the offspring's evaluation, before any centre is measured
         if not bool(valid_mask(ev).any()):
             raise EvaluationError(
                 f"every one of the {ev.fitness.numel()} offspring of generation {g} is invalid (non-finite "

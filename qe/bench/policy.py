@@ -23,7 +23,7 @@ import torch
 from envs.bullet import WalkerEnv
 from qe.policy import MLPPolicy, one_blas_thread
 
-ROBOTS = {"ant": (28, 8), "humanoid": (44, 17)}
+ROBOTS = ("ant", "humanoid")
 
 
 def torch_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> dict[str, Callable[[], None]]:
@@ -55,10 +55,11 @@ def torch_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> d
     }
 
 
-def per_step_us(robot: str, forms: dict, k: int, steps: int, rounds: int) -> dict[str, float]:
-    """Per form: µs per env step alone, and µs it adds to the bare physics (``{form}_beside``)."""
-    world = WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps, ROBOTS[robot][1])).astype(np.float32)
+def per_step_us(world: WalkerEnv, forms: dict, k: int, steps: int, rounds: int) -> dict[str, float]:
+    """Per form: µs per env step alone, and µs it adds to the bare physics of ``world``
+    (``{form}_beside``)."""
+    act_dim = world.action_space.shape[0]
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, act_dim)).astype(np.float32)
     calls = steps // k
 
     def timed(policy: Callable[[], None] | None, physics: bool) -> float:
@@ -80,7 +81,6 @@ def per_step_us(robot: str, forms: dict, k: int, steps: int, rounds: int) -> dic
             runs[f"{name}_with_physics"] = timed(form, True)
         for name, value in runs.items():
             best[name] = min(best.get(name, float("inf")), value)
-    world.close()
     result = {"physics_us": best["physics"]}
     for name in forms:
         result[f"{name}_us"] = best[name]
@@ -99,7 +99,9 @@ def main(argv: list[str] | None = None) -> dict:
     result: dict[str, float] = {}
     print(f"µs per env step, K={k}: alone / added beside the physics")
     print(f"{'policy':10s} {'physics':>8s} {'numpy (loop)':>16s} {'torch in×out':>16s} {'torch out×in':>16s}")
-    for robot, (obs_dim, act_dim) in ROBOTS.items():
+    for robot in ROBOTS:
+        world = WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
+        obs_dim, act_dim = world.observation_space.shape[0], world.action_space.shape[0]
         policy = MLPPolicy(obs_dim, act_dim)
         gen = torch.Generator().manual_seed(0)
         params = torch.stack([policy.init_params(gen) for _ in range(k)])
@@ -109,7 +111,8 @@ def main(argv: list[str] | None = None) -> dict:
         bound.input[...] = obs.numpy()
         forms = {"numpy": bound.step, **torch_forms(policy, params, obs)}
         with one_blas_thread():
-            figures = per_step_us(robot, forms, k, args.steps, args.rounds)
+            figures = per_step_us(world, forms, k, args.steps, args.rounds)
+        world.close()
         cells = [f"{figures[f'{n}_us']:6.1f} / {figures[f'{n}_beside_us']:6.1f}" for n in forms]
         print(f"{robot:10s} {figures['physics_us']:8.1f} " + " ".join(f"{c:>16s}" for c in cells))
         result.update({f"{robot}_{key}": round(value, 2) for key, value in figures.items()})
