@@ -58,12 +58,58 @@ class _Unset:
 
 UNSET = _Unset()
 
+# How many differences the refusal names before it counts the rest, and how long a value's repr may be:
+# another env or objective differs in dozens of leaves, and the refusal is one line.
+NAMED_DIFFERENCES = 6
+VALUE_CHARS = 40
 
-def differences(theirs: dict[str, Any], ours: dict[str, Any]) -> list[str]:
-    """One phrase per key whose value differs: "population 100 there, 200 here"."""
-    keys = sorted(set(theirs) | set(ours))
-    return [
-        f"{key} {theirs.get(key, UNSET)!r} there, {ours.get(key, UNSET)!r} here"
-        for key in keys
-        if theirs.get(key, UNSET) != ours.get(key, UNSET)
-    ]
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= VALUE_CHARS else text[: VALUE_CHARS - 3] + "..."
+
+
+def _subtree(leaves: dict[str, Any], key: str) -> dict[str, Any] | _Unset:
+    """The leaves under ``key`` as one nested value, or UNSET where there are none."""
+    nested: dict[str, Any] = {}
+    for k, v in leaves.items():
+        if k.startswith(key + "."):
+            *groups, leaf = k[len(key) + 1 :].split(".")
+            node = nested
+            for group in groups:
+                node = node.setdefault(group, {})
+            node[leaf] = v
+    return nested or UNSET
+
+
+def _value(leaves: dict[str, Any], key: str) -> Any:
+    """``key``'s leaf, else the group under it, else UNSET."""
+    return leaves[key] if key in leaves else _subtree(leaves, key)
+
+
+def _absent_root(key: str, leaves: dict[str, Any]) -> str:
+    """The shortest dotted prefix of ``key`` under which ``leaves`` hold nothing."""
+    parts = key.split(".")
+    prefixes = (".".join(parts[:i]) for i in range(1, len(parts) + 1))
+    return next(p for p in prefixes if _value(leaves, p) is UNSET)
+
+
+def differences(theirs: dict[str, Any], ours: dict[str, Any], named: int = NAMED_DIFFERENCES) -> list[str]:
+    """One phrase per differing key ("population 100 there, 200 here"), the first ``named`` of them and a
+    count of the rest. A group that one side lacks, or holds as one leaf (``trap: null`` against a trap's
+    fields), is one difference, named at the group's key."""
+    phrases: list[str] = []
+    covered = None
+    for key in sorted(set(theirs) | set(ours)):
+        if covered is not None and key.startswith(covered + "."):
+            continue
+        if (key in theirs) != (key in ours):
+            lacking = ours if key in theirs else theirs
+            key = key if _subtree(lacking, key) is not UNSET else _absent_root(key, lacking)
+            covered = key
+        a, b = _value(theirs, key), _value(ours, key)
+        if a != b:
+            phrases.append(f"{key} {_short(a)} there, {_short(b)} here")
+    if len(phrases) > named:
+        phrases[named:] = [f"and {len(phrases) - named} more keys"]
+    return phrases
