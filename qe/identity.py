@@ -87,11 +87,12 @@ def _value(leaves: dict[str, Any], key: str) -> Any:
     return leaves[key] if key in leaves else _subtree(leaves, key)
 
 
-def _absent_root(key: str, leaves: dict[str, Any]) -> str:
-    """The shortest dotted prefix of ``key`` under which ``leaves`` hold nothing."""
+def _group_key(key: str, leaves: dict[str, Any]) -> str:
+    """Where a key that ``leaves`` lack is reported: the shortest dotted prefix of ``key`` under which
+    ``leaves`` hold nothing, or ``key`` itself where they hold a group under it."""
     parts = key.split(".")
     prefixes = (".".join(parts[:i]) for i in range(1, len(parts) + 1))
-    return next(p for p in prefixes if _value(leaves, p) is UNSET)
+    return next((p for p in prefixes if _value(leaves, p) is UNSET), key)
 
 
 def differences(theirs: dict[str, Any], ours: dict[str, Any], named: int = NAMED_DIFFERENCES) -> list[str]:
@@ -104,9 +105,7 @@ def differences(theirs: dict[str, Any], ours: dict[str, Any], named: int = NAMED
         if covered is not None and key.startswith(covered + "."):
             continue
         if (key in theirs) != (key in ours):
-            lacking = ours if key in theirs else theirs
-            key = key if _subtree(lacking, key) is not UNSET else _absent_root(key, lacking)
-            covered = key
+            covered = key = _group_key(key, ours if key in theirs else theirs)
         a, b = _value(theirs, key), _value(ours, key)
         if a != b:
             phrases.append(f"{key} {_short(a)} there, {_short(b)} here")

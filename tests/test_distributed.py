@@ -1,6 +1,5 @@
 """Real gloo process groups on loopback: the same run whatever the number of workers or the split."""
 
-import json
 import multiprocessing as mp
 import pickle
 import socket
@@ -15,6 +14,7 @@ from torch.distributed import TCPStore
 
 from qe.distributed import DistContext, main_store
 from qe.meta import best_center
+from qe.outputs import RunOutputs
 from qe.trainer import TIMING_KEYS
 from qe.work import LocalWork, StoreWork
 
@@ -27,12 +27,8 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def read_rows(run_dir) -> list[dict]:
-    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
-
-
 def outcome(run_dir):
-    rows = read_rows(run_dir)
+    rows = RunOutputs(run_dir).read_metrics()
     center = best_center(torch.load(run_dir / "checkpoint.pt", weights_only=False))
     return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows], center
 
@@ -88,7 +84,7 @@ def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
         assert out.returncode == 0, out.stderr
     (m1, c1), (m2, c2) = outcome(tmp_path / "w1"), outcome(tmp_path / "w2")
     assert m1 == m2 and torch.equal(c1, c2)
-    balance = {w: [r["eval_balance"] for r in read_rows(tmp_path / f"w{w}")] for w in (1, 2)}
+    balance = {w: [r["eval_balance"] for r in RunOutputs(tmp_path / f"w{w}").read_metrics()] for w in (1, 2)}
     assert balance[1] == [1.0] * 4  # one rank: nothing to wait for
     assert len(balance[2]) == 4 and all(0 < b <= 1 for b in balance[2])  # mean busy / longest busy
 
