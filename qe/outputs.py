@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import os
 from pathlib import Path
 
@@ -55,6 +56,50 @@ class RunLock:
             self.file.close()
 
 
+def finite_or_null(value):
+    """A metrics value as strict JSON: a non-finite float (NaN, ±inf: a fitness of ±1e308 overflows its
+    mean) becomes null, which ``read_rows`` reads back as NaN."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: finite_or_null(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite_or_null(v) for v in value]
+    return value
+
+
+def metrics_line(row: dict) -> str:
+    return json.dumps(finite_or_null(row), allow_nan=False) + "\n"
+
+
+def _null_as_nan(value):
+    if value is None:
+        return math.nan
+    if isinstance(value, list):
+        return [_null_as_nan(v) for v in value]
+    return value
+
+
+def read_rows(path: Path) -> tuple[list[dict], list[int]]:
+    """The metrics rows of a metrics.jsonl, and the numbers (from 1) of the lines that are not a JSON
+    object, left out: a last line cut short by a kill, or a damaged one. null values read as NaN."""
+    rows, skipped = [], []
+    if not path.exists():
+        return rows, skipped
+    for number, line in enumerate(path.read_text(errors="replace").split("\n"), start=1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            row = None
+        if isinstance(row, dict):
+            rows.append({k: _null_as_nan(v) for k, v in row.items()})
+        else:
+            skipped.append(number)
+    return rows, skipped
+
+
 def atomic_write(path: Path, write) -> None:
     """Write through ``write(tmp_path)`` then rename, so a reader never sees a partial file."""
     tmp = path.with_name(path.name + ".tmp")
@@ -86,26 +131,17 @@ class RunOutputs:
 
     def append_metrics(self, row: dict) -> None:
         with open(self.metrics_path, "a") as f:
-            f.write(json.dumps(row) + "\n")
+            f.write(metrics_line(row))
             f.flush()
             os.fsync(f.fileno())
 
     def read_metrics(self) -> list[dict]:
         """The rows written so far; a last line cut short (a kill while appending) is left out."""
-        if not self.metrics_path.exists():
-            return []
-        lines = self.metrics_path.read_text().split("\n")
-        rows = [json.loads(line) for line in lines[:-1] if line.strip()]
-        if lines[-1].strip():  # no newline yet: the append did not finish
-            try:
-                rows.append(json.loads(lines[-1]))
-            except json.JSONDecodeError:
-                pass
-        return rows
+        return read_rows(self.metrics_path)[0]
 
     def write_metrics(self, rows: list[dict]) -> None:
         """metrics.jsonl holding exactly ``rows`` (on resume: the rows the checkpoint covers)."""
-        atomic_write(self.metrics_path, lambda p: p.write_text("".join(json.dumps(r) + "\n" for r in rows)))
+        atomic_write(self.metrics_path, lambda p: p.write_text("".join(map(metrics_line, rows))))
 
     def truncate_metrics(self, generations: int) -> None:
         """Keep the rows of generations < ``generations`` (resuming a checkpoint that carries no rows)."""

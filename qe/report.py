@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,9 +23,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
-from .outputs import METRICS  # noqa: E402
+from .outputs import METRICS, read_rows  # noqa: E402
 from .plots import final_position_histogram  # noqa: E402
 from .trap_law import sweep_figure, sweep_rows, sweep_table, trap_width  # noqa: E402
+from .trust import UntrustedConfig  # noqa: E402
 
 METHODS = {  # config name → (the paper's label, colour), in the paper's order
     "es": ("ES", "#1f77b4"),
@@ -77,12 +79,17 @@ class Run:
 
 
 def find_runs(dirs: list[Path]) -> list[Run]:
-    """Every directory under ``dirs`` with a metrics.jsonl and Hydra's .hydra/config.yaml."""
+    """Every directory under ``dirs`` with a metrics.jsonl and Hydra's .hydra/config.yaml. A line of
+    metrics.jsonl that is not a row (cut short by a kill, or damaged) is left out, and named on stderr."""
     runs = []
     for metrics in sorted({m for d in dirs for m in Path(d).rglob(METRICS)}):
         path = metrics.parent
         config = path / ".hydra" / "config.yaml"
-        rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
+        rows, skipped = read_rows(metrics)
+        if skipped:
+            lines = ", ".join(map(str, skipped))
+            print(f"warning: {metrics}: left out line {lines} (not a metrics row: cut short or damaged)",
+                  file=sys.stderr)  # fmt: skip
         if not config.exists() or not rows:
             continue
         cfg = OmegaConf.load(config)
@@ -109,7 +116,7 @@ def group(runs: list[Run]) -> dict[str, dict[str, list[Run]]]:
     return out
 
 
-def trap_law(runs: list[Run], out_dir: Path) -> tuple[dict, list[str]]:
+def trap_law(runs: list[Run], out_dir: Path, trusted: tuple[str, ...] = ()) -> tuple[dict, list[str]]:
     """The trap-size law of every swept task: rows per (width, method), a figure and a table."""
     summary, sections = {}, []
     for task in sorted(swept_tasks(runs)):
@@ -118,7 +125,7 @@ def trap_law(runs: list[Run], out_dir: Path) -> tuple[dict, list[str]]:
             if run.task == task:
                 by_width.setdefault(run.width, {}).setdefault(run.method, []).append(run)
         by_width = {w: {m: by_width[w][m] for m in method_order(by_width[w])} for w in by_width}
-        rows = sweep_rows(by_width, label)
+        rows = sweep_rows(by_width, label, trusted=trusted)
         figure = sweep_figure(task, rows, colour, out_dir)
         summary[task] = rows
         sections += [sweep_table(task, rows), f"![{task} trap-size law]({figure.name})", ""]
@@ -231,8 +238,10 @@ def summary_table(task: str, rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def report(dirs: list[Path], out_dir: Path) -> dict:
-    """Write every figure and summary.md for the runs under ``dirs``; returns the summary per task."""
+def report(dirs: list[Path], out_dir: Path, trusted: tuple[str, ...] = ()) -> dict:
+    """Write every figure and summary.md for the runs under ``dirs``; returns the summary per task.
+    ``trusted``: ``_target_``s of the user's own that the runs' objectives and rankers may name
+    (``qe.trust``)."""
     runs = find_runs(dirs)
     if not runs:
         raise SystemExit(
@@ -250,7 +259,7 @@ def report(dirs: list[Path], out_dir: Path) -> dict:
         sections += [summary_table(task, summary[task]), f"![{task} learning curves]({curves.name})"]
         sections += [f"![{task} final fitness]({box.name})", ""]
         sections += [f"![{p.stem}](runs/{p.name})" for p in hists] + [""]
-    law, law_sections = trap_law(runs, out_dir)
+    law, law_sections = trap_law(runs, out_dir, trusted)
     if law:
         summary["trap_law"] = law
         sections += law_sections
@@ -263,9 +272,20 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m qe.report", description=__doc__.splitlines()[0])
     parser.add_argument("dirs", nargs="+", type=Path, help="run or multirun directories")
     parser.add_argument("--out", type=Path, help="where to write (default: the first DIR/report)")
+    parser.add_argument(
+        "--trust",
+        action="append",
+        default=[],
+        metavar="TARGET",
+        help="a _target_ of yours that the runs' objectives and rankers may name (repeatable)",
+    )
     args = parser.parse_args(argv)
     out = args.out or args.dirs[0] / "report"
-    report(args.dirs, out)
+    try:
+        report(args.dirs, out, tuple(args.trust))
+    except UntrustedConfig as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
     print(f"wrote {out / 'summary.md'}")
 
 

@@ -24,11 +24,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from hydra.utils import instantiate  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
 from .selection import Selection  # noqa: E402
 from .tasks import Evaluation  # noqa: E402
+from .trust import build_trusted  # noqa: E402
 
 WIDTH_KEY = "env.task.make_env.trap.width"
 MOSTLY = 0.5  # a population is "mostly past the wall" from this escaped fraction on
@@ -51,12 +51,16 @@ def trap_width(path: Path) -> float | None:
     return None if value is None else float(value)
 
 
-def trapped_top_share(run_path: Path) -> list[dict]:
+def trapped_top_share(run_path: Path, trusted: tuple[str, ...] = ()) -> list[dict]:
     """Per saved generation with offspring on both sides of the wall: the trapped offspring's share of
-    the population and of the top tenth of utilities, under the run's own objectives and ranker."""
+    the population and of the top tenth of utilities, under the run's own objectives and ranker (rebuilt
+    from the run's config only from the project's classes and ``trusted``, ``qe.trust``)."""
     cfg = OmegaConf.load(run_path / ".hydra" / "config.yaml")
-    objectives = {name: instantiate(node) for name, node in cfg.objective.objectives.items()}
-    selection = Selection(objectives, instantiate(cfg.objective.ranker))
+    objectives = {
+        name: build_trusted(node, f"objective.objectives.{name}", trusted)
+        for name, node in cfg.objective.objectives.items()
+    }
+    selection = Selection(objectives, build_trusted(cfg.objective.ranker, "objective.ranker", trusted))
     out = []
     for snap in sorted((run_path / "population").glob("gen_*.npz")):
         with np.load(snap) as data:
@@ -83,7 +87,10 @@ def trapped_top_share(run_path: Path) -> list[dict]:
 
 
 def sweep_rows(
-    runs_by_width: dict[float, dict[str, list]], label: Callable[[str], str], with_fall_back: bool = True
+    runs_by_width: dict[float, dict[str, list]],
+    label: Callable[[str], str],
+    with_fall_back: bool = True,
+    trusted: tuple[str, ...] = (),
 ) -> list[dict]:
     """One row per (width, method): the numbers of the figure and the table."""
     rows = []
@@ -107,7 +114,9 @@ def sweep_rows(
                 "fitness_mean": float(np.mean([r.final["fitness_mean"] for r in runs])),
             }
             if with_fall_back:
-                shares = [s for r in runs for s in trapped_top_share(r.path) if s["trapped_share"] < MOSTLY]
+                shares = [
+                    s for r in runs for s in trapped_top_share(r.path, trusted) if s["trapped_share"] < MOSTLY
+                ]
                 row["majority_out_snapshots"] = len(shares)
                 over = sum(s["trapped_top_share"] > s["trapped_share"] for s in shares)
                 row["trapped_over_represented"] = over

@@ -12,6 +12,7 @@ from PIL import Image
 from qe.bench.env import main as bench_env
 
 from .conftest import FAST, ROOT, run_cli
+from .test_trust import plant
 
 
 def assert_ratio_of_rounded_rates(ratio: float, num: float, den: float) -> None:
@@ -36,19 +37,35 @@ def test_render_writes_a_gif_of_the_centre_policy(tmp_path):
         f"hydra.run.dir={run_dir}",
     )
     assert out.returncode == 0, out.stderr
-    res = subprocess.run(
-        [sys.executable, "-m", "qe.render", str(run_dir), "--max-steps", "40", "--frame-every", "10"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    marker = tmp_path / "MARKER"  # a shared run's config is data: render reads plain values from it
+    plant(run_dir, "env.task.make_env.extra", marker)
+    plant(run_dir, "env.task.policy.extra", marker)
+    res = render(run_dir, "--max-steps", "40", "--frame-every", "10")
     assert res.returncode == 0, res.stderr
+    assert not marker.exists()
     gif = Image.open(run_dir / "policy.gif")
     assert gif.n_frames >= 3 and gif.size == (480, 360)
     frame = Image.open(run_dir / "policy.png").convert("L")
     lo, hi = frame.getextrema()
     assert hi - lo > 50  # a real picture, not a blank frame
+
+
+def render(*args):
+    cmd = [sys.executable, "-m", "qe.render", *map(str, args)]
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+def test_render_makes_no_env_whose_id_is_not_registered(tmp_path):
+    out = run_cli("env=gym", *FAST, "generations=1", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr
+    config = tmp_path / ".hydra" / "config.yaml"
+    config.write_text(config.read_text().replace("id: qe/DeceptivePoint-v0", "id: antigravity:Fly-v0"))
+    res = render(tmp_path)
+    assert res.returncode == 2
+    assert res.stderr.strip() == (
+        "error: env.id='antigravity:Fly-v0' is not a gymnasium id registered here, so it is not made from a "
+        "run directory (an id naming a module imports it); if you trust it, pass --trust antigravity:Fly-v0"
+    )
 
 
 def test_render_refuses_a_run_without_a_checkpoint(tmp_path):
