@@ -36,8 +36,8 @@ from .distributed import (
     worker_store,
 )
 from .evaluator import EvaluationError
-from .identity import differences, run_identity
-from .outputs import DirectoryInUse, RunOutputs, atomic_write
+from .identity import differences, rank_identity, rank_mismatch, run_identity
+from .outputs import DirectoryInUse, RunLock, RunOutputs, atomic_write
 from .plots import final_position_histogram
 from .trainer import Trainer
 
@@ -176,39 +176,73 @@ def train(
     cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1, accepted: Callable[[], None] | None = None
 ) -> Trainer:
     """Build the run described by ``cfg`` (checking it first) and train it on ``cfg.workers`` ranks
-    (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it). Rank 0
-    checks the directory (``check_resume``), then holds its lock for the whole run and calls ``accepted``
-    (the Hydra app writes ``.hydra/`` there): a refused run has changed nothing."""
+    (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it), or on
+    torchrun's. Rank 0 checks the directory (``claim``), then holds its lock for the whole run and calls
+    ``accepted`` (the Hydra app writes ``.hydra/`` there): a refused run has changed nothing."""
+    try:
+        torchrun = under_torchrun()
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
     parts = build(cfg)
-    state, lock = None, None
-    if int(os.environ.get("RANK", "0")) == 0:
-        outputs = RunOutputs(run_dir)
-        state = check_resume(cfg, outputs, parts)  # refused before any worker starts
-        try:
-            lock = outputs.lock()
-        except DirectoryInUse as err:
-            raise ConfigError(f"{err}: wait for it to end, or start elsewhere (hydra.run.dir=...)") from err
-        if accepted is not None:
-            accepted()
-        if state is not None:
-            log.info("resuming from %s at generation %d", outputs.loaded_from, state["generation"])
+    if torchrun:
+        return _train_torchrun(cfg, run_dir, parts, accepted)
+    state, lock = claim(cfg, run_dir, parts, accepted)
     try:
         return _train(cfg, run_dir, concurrent_jobs, parts, state)
     finally:
+        lock.release()
+
+
+def claim(
+    cfg: DictConfig, run_dir: str, parts: RunParts, accepted: Callable[[], None] | None
+) -> tuple[dict | None, RunLock]:
+    """Rank 0's hold on the run directory: the checkpoint to resume from (``check_resume``) and the
+    directory's lock, then ``accepted``; a ``ConfigError`` changes nothing."""
+    outputs = RunOutputs(run_dir)
+    state = check_resume(cfg, outputs, parts)  # refused before any worker starts
+    try:
+        lock = outputs.lock()
+    except DirectoryInUse as err:
+        raise ConfigError(f"{err}: wait for it to end, or start elsewhere (hydra.run.dir=...)") from err
+    if accepted is not None:
+        accepted()
+    if state is not None:
+        log.info("resuming from %s at generation %d", outputs.loaded_from, state["generation"])
+    return state, lock
+
+
+def _train_torchrun(
+    cfg: DictConfig, run_dir: str, parts: RunParts, accepted: Callable[[], None] | None
+) -> Trainer:
+    """Every rank joins torchrun's group first, so that a mismatch of configs between nodes, or rank 0
+    refusing the directory, stops every rank with the same line."""
+    context = init_group(timeout_s=cfg.worker_timeout_s)
+    lock = None
+    try:
+        single_thread_per_worker(context.world)
+        mismatch = rank_mismatch(context.all_gather(rank_identity(cfg)))
+        if mismatch:
+            raise ConfigError(mismatch)
+        state, refusal = None, None
+        if context.is_main:
+            try:
+                state, lock = claim(cfg, run_dir, parts, accepted)
+            except ConfigError as err:
+                refusal = str(err)
+        refusal = context.broadcast(refusal)
+        if refusal is not None:
+            raise ConfigError(refusal if context.is_main else f"rank 0 refused the run: {refusal}")
+        return run_rank(cfg, run_dir, parts, context, state)
+    finally:
         if lock is not None:
             lock.release()
+        close_group()
 
 
 def _train(
     cfg: DictConfig, run_dir: str, concurrent_jobs: int, parts: RunParts, state: dict | None
 ) -> Trainer:
-    if under_torchrun():
-        context = init_group(timeout_s=cfg.worker_timeout_s)
-        single_thread_per_worker(context.world)
-        try:
-            return run_rank(cfg, run_dir, parts, context, state)
-        finally:
-            close_group()
+    """The run on this machine: in this process alone, or as rank 0 of ``workers`` started here."""
     world = resolve_workers(cfg.workers, concurrent_jobs)
     if world > cfg.population:
         raise ConfigError(f"workers={world} is more than the population of {cfg.population}")

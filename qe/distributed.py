@@ -85,8 +85,22 @@ def silent_ranks(ctx: DistContext, key: str, generation: int, timeout_s: float |
     return "; ".join(why)
 
 
+TORCHRUN_ENV = ("RANK", "WORLD_SIZE", "MASTER_ADDR", "MASTER_PORT")
+
+
 def under_torchrun() -> bool:
-    return "WORLD_SIZE" in os.environ and "RANK" in os.environ
+    """Whether torchrun started this process: RANK or WORLD_SIZE is set. A partial torchrun environment
+    (stray variables from a shell or a job script) is a ``ValueError`` naming what is set and missing."""
+    found = [k for k in TORCHRUN_ENV if k in os.environ]
+    if not {"RANK", "WORLD_SIZE"} & set(found):
+        return False
+    missing = [k for k in TORCHRUN_ENV if k not in os.environ]
+    if missing:
+        raise ValueError(
+            f"{' and '.join(found)} set in the environment but not {' and '.join(missing)}: start the run "
+            f"with torchrun, or unset {' and '.join(k for k in found if k in ('RANK', 'WORLD_SIZE'))}"
+        )
+    return True
 
 
 def init_group(

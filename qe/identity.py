@@ -31,6 +31,10 @@ RESUMABLE = (
 )
 
 
+# What the ranks of one process group must agree on beside the identity: every rank runs the same loop.
+SHARED_BY_RANKS = ("generations",)
+
+
 def flatten(node: Any, prefix: str = "") -> dict[str, Any]:
     """{"a.b.c": value} for every leaf of nested dicts (lists are leaves)."""
     if not isinstance(node, dict):
@@ -49,6 +53,23 @@ def run_identity(cfg: DictConfig) -> dict[str, Any]:
     """The resolved config's leaves that define the run, as {dotted key: value}."""
     leaves = flatten(OmegaConf.to_container(cfg, resolve=True))
     return {k: v for k, v in sorted(leaves.items()) if not resumable(k)}
+
+
+def rank_identity(cfg: DictConfig) -> dict[str, Any]:
+    """What every rank of a run must hold alike: the identity and ``SHARED_BY_RANKS``."""
+    return {**run_identity(cfg), **{k: OmegaConf.select(cfg, k) for k in SHARED_BY_RANKS}}
+
+
+def rank_mismatch(identities: list[dict[str, Any]]) -> str | None:
+    """The first rank whose ``rank_identity`` differs from rank 0's, in words, or None."""
+    for rank, theirs in enumerate(identities[1:], start=1):
+        differ = differences(identities[0], theirs, sides=("on rank 0", f"on rank {rank}"))
+        if differ:
+            return (
+                f"the ranks were started with different configs ({'; '.join(differ)}): start every node "
+                "with the same config and overrides"
+            )
+    return None
 
 
 class _Unset:
@@ -95,10 +116,15 @@ def _group_key(key: str, leaves: dict[str, Any]) -> str:
     return next((p for p in prefixes if _value(leaves, p) is UNSET), key)
 
 
-def differences(theirs: dict[str, Any], ours: dict[str, Any], named: int = NAMED_DIFFERENCES) -> list[str]:
-    """One phrase per differing key ("population 100 there, 200 here"), the first ``named`` of them and a
-    count of the rest. A group that one side lacks, or holds as one leaf (``trap: null`` against a trap's
-    fields), is one difference, named at the group's key."""
+def differences(
+    theirs: dict[str, Any],
+    ours: dict[str, Any],
+    named: int = NAMED_DIFFERENCES,
+    sides: tuple[str, str] = ("there", "here"),
+) -> list[str]:
+    """One phrase per differing key ("population 100 there, 200 here", ``sides`` naming the two), the
+    first ``named`` of them and a count of the rest. A group that one side lacks, or holds as one leaf
+    (``trap: null`` against a trap's fields), is one difference, named at the group's key."""
     phrases: list[str] = []
     covered = None
     for key in sorted(set(theirs) | set(ours)):
@@ -108,7 +134,7 @@ def differences(theirs: dict[str, Any], ours: dict[str, Any], named: int = NAMED
             covered = key = _group_key(key, ours if key in theirs else theirs)
         a, b = _value(theirs, key), _value(ours, key)
         if a != b:
-            phrases.append(f"{key} {_short(a)} there, {_short(b)} here")
+            phrases.append(f"{key} {_short(a)} {sides[0]}, {_short(b)} {sides[1]}")
     if len(phrases) > named:
         phrases[named:] = [f"and {len(phrases) - named} more keys"]
     return phrases

@@ -1,6 +1,7 @@
 """Real gloo process groups on loopback: the same run whatever the number of workers or the split."""
 
 import multiprocessing as mp
+import os
 import pickle
 import socket
 import subprocess
@@ -178,3 +179,42 @@ def test_the_local_store_listens_on_loopback_alone():
     with socket.socket() as s, pytest.raises(ConnectionRefusedError):
         s.settimeout(2)
         s.connect((address, store.port))
+
+
+def torchrun_node(node_rank: int, port: int, *args: str) -> subprocess.Popen:
+    """One node of a two-node torchrun group on loopback, one rank each."""
+    cmd = [
+        sys.executable, "-m", "torch.distributed.run", "--nnodes=2", "--nproc_per_node=1",
+        f"--node_rank={node_rank}", "--master_addr=127.0.0.1", f"--master_port={port}",
+        str(ROOT / "train.py"), *args,
+    ]  # fmt: skip
+    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_torchrun_nodes_started_with_different_configs_refuse_on_every_node(tmp_path):
+    port, args = free_port(), [*FAST, "population=64"]
+    nodes = [
+        torchrun_node(0, port, *args, "seed=0", f"hydra.run.dir={tmp_path / 'n0'}"),
+        torchrun_node(1, port, *args, "seed=1", "generations=4", f"hydra.run.dir={tmp_path / 'n1'}"),
+    ]
+    outs = [node.communicate(timeout=180) for node in nodes]
+    line = (
+        "error: the ranks were started with different configs (generations 3 on rank 0, 4 on rank 1; seed 0 "
+        "on rank 0, 1 on rank 1): start every node with the same config and overrides"
+    )
+    for node, (_, err) in zip(nodes, outs, strict=True):
+        assert node.returncode != 0
+        assert err.splitlines()[0] == line, err
+    assert sorted(p.name for p in (tmp_path / "n0").iterdir()) == ["cli.log"]  # nothing of a run written
+
+
+def test_a_stray_torchrun_variable_is_one_line_before_any_work(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("MASTER_ADDR", "MASTER_PORT")}
+    cmd = [sys.executable, str(ROOT / "train.py"), *FAST, f"hydra.run.dir={tmp_path}"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120, env={**env, "RANK": "0"})
+    assert out.returncode == 2
+    assert out.stderr.strip() == (
+        "error: RANK set in the environment but not WORLD_SIZE and MASTER_ADDR and MASTER_PORT: start the "
+        "run with torchrun, or unset RANK"
+    )
+    assert not (tmp_path / "checkpoint.pt").exists()
