@@ -10,6 +10,8 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import os
+import re
+import shlex
 import sys
 import traceback
 from collections.abc import Callable
@@ -164,7 +166,9 @@ def _worker(rank: int, world: int, port: int, cfg: dict, run_dir: str) -> None:
     except stopping.StopRequested as stop:
         sys.exit(stop.exit_code)
     except Exception as err:  # rank 0 names this rank in one line; the traceback goes to the run's log
-        report_failure(context, err)
+        report_failure(
+            context, str(err) if isinstance(err, EvaluationError) else f"{type(err).__name__}: {err}"
+        )
         with open(Path(run_dir) / LOG, "a") as f:
             f.write(f"worker rank {rank} failed:\n{traceback.format_exc()}")
         sys.exit(1)
@@ -265,6 +269,7 @@ def _train(
     try:
         wait_for_workers(store, procs)
         context = init_group(0, world, store, cfg.worker_timeout_s)
+        context.exit_codes = lambda: {rank: p.exitcode for rank, p in enumerate(procs, start=1)}
         trainer = run_rank(cfg, run_dir, parts, context, state)
         ok = True
     finally:
@@ -335,8 +340,18 @@ def checkpoint_note(run_dir: str) -> str:
     overrides = [
         o for o in HydraConfig.get().overrides.task if not o.startswith(("resume=", "hydra.run.dir="))
     ]
-    command = " ".join(["python train.py", *overrides, f"hydra.run.dir={run_dir}", "resume=true"])
+    words = ["python", "train.py", *overrides, f"hydra.run.dir={hydra_quoted(run_dir)}", "resume=true"]
+    command = " ".join(shlex.quote(w) for w in words)
     return f"the checkpoint in {run_dir} holds {done} completed generations; continue with: {command}"
+
+
+def hydra_quoted(value: str) -> str:
+    """``value`` as a Hydra override's value: as it is where Hydra reads it so, else quoted (a comma
+    would make a sweep, a quote or ``=`` would not parse)."""
+    if re.fullmatch(r"[\w./~+@:% -]*", value):
+        return value
+    inner = re.sub(r"(\\*)'", lambda m: m.group(1) * 2 + "\\'", value)  # Hydra: \ before ' is doubled
+    return "'" + re.sub(r"(\\+)$", lambda m: m.group(1) * 2, inner) + "'"
 
 
 def main() -> None:

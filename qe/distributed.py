@@ -6,10 +6,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
+import signal
 import socket
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import timedelta
 
@@ -26,6 +29,7 @@ class DistContext:
     store: object
     namespace: str = ""  # prefix of this attempt's store keys (torchrun keeps its store across restarts)
     bytes_sent: int = 0  # what this rank has sent: its ``all_gather`` payloads and its work claims
+    exit_codes: Callable[[], dict[int, int | None]] | None = None  # of the ranks this process started
 
     @property
     def is_main(self) -> bool:
@@ -59,30 +63,53 @@ def error_key(ctx: DistContext, rank: int) -> str:
     return f"{ctx.namespace}qe/error/{rank}"
 
 
-def report_failure(ctx: DistContext, err: BaseException) -> None:
-    """A failing rank's one-line reason, left in the store for rank 0 to name it by."""
+def report_failure(ctx: DistContext, reason: str) -> None:
+    """A failing rank's reason (its first line), left in the store for rank 0 to name it by."""
     try:
-        ctx.store.set(error_key(ctx, ctx.rank), f"{type(err).__name__}: {err}".splitlines()[0])
+        ctx.store.set(error_key(ctx, ctx.rank), (reason.splitlines() or [""])[0])
     except RuntimeError:  # rank 0 (the store) is gone already
         pass
 
 
-def silent_ranks(ctx: DistContext, key: str, generation: int, timeout_s: float | None) -> str:
-    """Which ranks did not deliver the results of ``key`` (each posts ``key/done/<rank>``), and why, in
-    words, for rank 0's one line."""
-    missing = [r for r in range(ctx.world) if not ctx.store.check([f"{key}/done/{r}"])]
-    if not missing:
-        return f"the process group failed at generation {generation}"
+def exit_phrase(code: int) -> str:
+    """A process's exit code in words: "exited with code 1", "was killed by SIGKILL"."""
+    if code < 0:
+        with contextlib.suppress(ValueError):
+            return f"was killed by {signal.Signals(-code).name}"
+    return f"exited with code {code}"
+
+
+def silent_ranks(
+    ctx: DistContext, key: str, generation: int, timeout_s: float | None, waited_s: float
+) -> str:
+    """Which ranks failed the results of ``key``, and why, in words, for rank 0's one line: the reason
+    a failing rank left in the store; else how its process ended (where this process started it,
+    ``DistContext.exit_codes``); else, for a rank that did not post ``key/done/<rank>``, whether the
+    group gave up on it after ``timeout_s`` (frozen) or lost it sooner, after ``waited_s``."""
+    codes = ctx.exit_codes() if ctx.exit_codes is not None else {}
+    deadline = time.monotonic() + 1.0  # a killed process's sockets close just before it can be reaped
+    while codes and all(c is None for c in codes.values()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+        codes = ctx.exit_codes()
     why = []
-    for r in missing:
+    for r in range(1, ctx.world):
+        done = ctx.store.check([f"{key}/done/{r}"])
         if ctx.store.check([error_key(ctx, r)]):
             reason = ctx.store.get(error_key(ctx, r)).decode()
             why.append(f"worker rank {r} failed at generation {generation}: {reason}")
-        else:
-            wait = f" within worker_timeout_s={timeout_s:g}" if timeout_s is not None else ""
-            silent = f"worker rank {r} stopped answering at generation {generation}"
-            why.append(f"{silent} (killed or frozen: no result{wait})")
-    return "; ".join(why)
+        elif codes.get(r) is not None:
+            why.append(f"worker rank {r} {exit_phrase(codes[r])} at generation {generation}")
+        elif not done and timeout_s is not None and waited_s >= timeout_s:
+            why.append(
+                f"worker rank {r} stopped answering at generation {generation} (frozen: no result within "
+                f"worker_timeout_s={timeout_s:g})"
+            )
+        elif not done:
+            why.append(
+                f"worker rank {r} was lost at generation {generation} after {waited_s:.1f} s (its process "
+                "ended or was killed without a result)"
+            )
+    return "; ".join(why) or f"the process group failed at generation {generation}"
 
 
 TORCHRUN_ENV = ("RANK", "WORLD_SIZE", "MASTER_ADDR", "MASTER_PORT")
@@ -107,8 +134,9 @@ def init_group(
     rank: int | None = None, world: int | None = None, store=None, timeout_s: float | None = None
 ) -> DistContext:
     """Join a gloo group: from torchrun's environment, or through ``store`` (``main_store`` /
-    ``worker_store``) as ``rank``. A collective that waits longer than ``timeout_s`` on a silent rank
-    fails (gloo's default: 30 min)."""
+    ``worker_store``) as ``rank``. A collective that waits on a silent rank fails after ``timeout_s``
+    and ``REPORT_S`` more (gloo's default: 30 min): a rank whose task stalls stops itself after
+    ``timeout_s`` (``stopping.watch``), and its reason reaches the store before the others give up."""
     attempt = os.environ.get("TORCHELASTIC_RESTART_COUNT", "0")
     if not dist.is_initialized():
         if store is None:  # torchrun: its store outlives restarts, so each attempt gets its own keys
@@ -116,7 +144,7 @@ def init_group(
             host, port = os.environ["MASTER_ADDR"], int(os.environ["MASTER_PORT"])
             base = dist.TCPStore(host, port, world, is_master=False, timeout=STARTUP_TIMEOUT)
             store = dist.PrefixStore(f"qe/attempt{attempt}/", base)
-        timeout = None if timeout_s is None else timedelta(seconds=timeout_s)
+        timeout = None if timeout_s is None else timedelta(seconds=timeout_s + REPORT_S)
         dist.init_process_group("gloo", store=store, rank=rank, world_size=world, timeout=timeout)
     store = dist.distributed_c10d._get_default_store()
     return DistContext(dist.get_rank(), dist.get_world_size(), store, f"attempt{attempt}/")
@@ -128,6 +156,7 @@ def close_group() -> None:
 
 
 JOINED = "qe/joined"
+REPORT_S = 10.0  # how much longer than worker_timeout_s a collective waits (``init_group``)
 STARTUP_TIMEOUT = timedelta(minutes=5)
 
 

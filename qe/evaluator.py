@@ -86,22 +86,36 @@ class Evaluator:
         alone = Offspring(center.detach().clone(), 1.0, none, torch.zeros(0), none)
         return self.generation(alone, seed, generation, episodes, tag=tag)[1]
 
+    def evaluate(self, jobs: Jobs, work, generation: int) -> Evaluation:
+        """This rank's share of the jobs, watched: ``timeout_s`` without progress is an error."""
+        try:
+            with stopping.watch(self.timeout_s):
+                return self.task.evaluate(jobs, work)
+        except stopping.Stalled as err:
+            rank = 0 if self.context is None else self.context.rank
+            raise EvaluationError(
+                f"rank {rank} made no progress for worker_timeout_s={err.timeout_s:g} s at generation "
+                f"{generation}: its task hangs (no env step taken, no function call returned)"
+            ) from None
+
     def run(self, jobs: Jobs, key: str, generation: int) -> Evaluation:
         ctx = self.context
         if ctx is None or ctx.world == 1:
             self.balance = 1.0
-            return assemble([self.task.evaluate(jobs, LocalWork(jobs.total))], jobs.total)
+            return assemble([self.evaluate(jobs, LocalWork(jobs.total), generation)], jobs.total)
         work = StoreWork(ctx.store, key, jobs.total)
         start = time.perf_counter()
-        part = self.task.evaluate(jobs, work)
+        part = self.evaluate(jobs, work, generation)
         busy = time.perf_counter() - start
         ctx.bytes_sent += work.bytes_sent
         ctx.store.set(f"{key}/done/{ctx.rank}", "1")
+        waiting = time.perf_counter()
         try:
             gathered = ctx.all_gather((part, busy))
         except RuntimeError as err:
             stopping.check()  # a stop signal reached the other ranks too, and they left the gather
-            raise EvaluationError(silent_ranks(ctx, key, generation, self.timeout_s)) from err
+            waited = time.perf_counter() - waiting
+            raise EvaluationError(silent_ranks(ctx, key, generation, self.timeout_s, waited)) from err
         seconds = [b for _, b in gathered]
         self.balance = sum(seconds) / (len(seconds) * max(seconds)) if max(seconds) > 0 else 1.0
         return assemble([p for p, _ in gathered], jobs.total)

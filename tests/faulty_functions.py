@@ -1,5 +1,8 @@
 """Function tasks that fail in the ways a user's callable can."""
 
+import multiprocessing
+import time
+
 import torch
 
 
@@ -17,3 +20,11 @@ def raises(params):
 def wrong_extra(params):
     """An extra with one value in all, not one per parameter vector."""
     return {"fitness": params.sum(dim=1), "bc": params[:, :2], "cost": torch.zeros(1)}
+
+
+def hangs_on_rank_0(params):
+    """Answers the start-up probe (two rows), then never returns in the main process (rank 0): a
+    simulator that hangs. Elsewhere (a worker rank) it answers."""
+    if params.shape[0] > 2 and multiprocessing.parent_process() is None:
+        time.sleep(10**6)
+    return {"fitness": params.sum(dim=1), "bc": params[:, :2]}

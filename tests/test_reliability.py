@@ -3,6 +3,7 @@
 import contextlib
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -13,7 +14,7 @@ import pytest
 import torch
 
 from objectives import Fitness
-from qe.cli import train
+from qe.cli import hydra_quoted, train
 from qe.meta import best_center
 from qe.outputs import RunOutputs
 from qe.rankers import ScalarRanker
@@ -74,20 +75,56 @@ def test_resume_false_refuses_a_directory_holding_a_run(tmp_path):
 
 @pytest.mark.parametrize("sig, workers", [(signal.SIGTERM, 1), (signal.SIGINT, 2)])
 def test_a_signal_stops_cleanly_and_the_run_resumes_exactly(tmp_path, undisturbed, sig, workers):
-    proc = start(*SLOW_ENOUGH, f"workers={workers}", f"hydra.run.dir={tmp_path}", start_new_session=True)
-    wait_for_rows(tmp_path, 3, proc)
+    run_dir = tmp_path / "a run's dir, 1"  # the printed command quotes it for the shell and for Hydra
+    where = f"hydra.run.dir={hydra_quoted(str(run_dir))}"
+    proc = start(*SLOW_ENOUGH, f"workers={workers}", where, start_new_session=True)
+    wait_for_rows(run_dir, 3, proc)
     os.killpg(proc.pid, sig)  # as Ctrl-C does: to every process of the run
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + sig, err
     assert f"stopped by {signal.Signals(sig).name}" in err and "continue with: python train.py" in err
-    done = torch.load(tmp_path / "checkpoint.pt", weights_only=False)["generation"]
-    assert 3 <= done < 12 and len(RunOutputs(tmp_path).read_metrics()) in (done, done + 1)
-    command = err.split("continue with: ")[1].strip().split()
+    done = torch.load(run_dir / "checkpoint.pt", weights_only=False)["generation"]
+    assert 3 <= done < 12 and len(RunOutputs(run_dir).read_metrics()) in (done, done + 1)
+    command = shlex.split(err.split("continue with: ")[1].strip())  # as a shell reads the pasted line
     assert command[:2] == ["python", "train.py"]
     resumed = run_cli(*command[2:], f"workers={workers}")
     assert resumed.returncode == 0, resumed.stderr
-    rows, center = outcome(tmp_path)
+    rows, center = outcome(run_dir)
     assert rows == undisturbed[0] and torch.equal(center, undisturbed[1])
+
+
+HANGS = ["env=function", "env.fn=tests.faulty_functions:hangs_on_rank_0", "env.dim=4", "+env.task.chunk=4"]
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_task_that_hangs_on_rank_0_ends_the_run_after_the_timeout(tmp_path, workers):
+    proc = start(*FAST, *HANGS, f"workers={workers}", "worker_timeout_s=2", f"hydra.run.dir={tmp_path}")
+    _, err = proc.communicate(timeout=120)
+    (line,) = err.strip().splitlines()
+    assert proc.returncode == 1
+    assert line.startswith(
+        "error: rank 0 made no progress for worker_timeout_s=2 s at generation 0: its task hangs (no env "
+        f"step taken, no function call returned); the checkpoint in {tmp_path} holds 0 completed "
+        "generations; continue with: python train.py"
+    ), line
+    assert RunOutputs(tmp_path).load_checkpoint()["generation"] == 0
+
+
+def test_ctrl_c_stops_a_task_that_hangs_with_the_resume_line(tmp_path):
+    proc = start(*FAST, *HANGS, f"hydra.run.dir={tmp_path}", start_new_session=True)
+    deadline = time.monotonic() + 60
+    while not (tmp_path / "checkpoint.pt").exists():  # generation 0's checkpoint: the loop has begun
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(1.0)
+    asked = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)  # once
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - asked < 10  # worker_timeout_s is 600: the stop did not wait for it
+    assert proc.returncode == 130
+    (line,) = err.strip().splitlines()
+    assert line.startswith(f"stopped by SIGINT; the checkpoint in {tmp_path} holds 0 completed generations")
+    assert "continue with: python train.py" in line
 
 
 def test_killed_while_writing_leaves_readable_outputs_and_resumes_exactly(tmp_path, undisturbed):
@@ -200,7 +237,11 @@ def test_a_frozen_or_killed_worker_ends_the_run_naming_it(tmp_path, sig):
             os.kill(worker, signal.SIGKILL)
     (line,) = err.strip().splitlines()  # one line: no traceback, no warning about what the worker left
     assert proc.returncode == 1 and line.startswith("error: "), err
-    assert "worker rank 1 stopped answering at generation " in line
+    if sig == signal.SIGSTOP:
+        assert "worker rank 1 stopped answering at generation " in line
+        assert "(frozen: no result within worker_timeout_s=5)" in line
+    else:  # the group loses a killed rank at once, long before the timeout, and says how it ended
+        assert "worker rank 1 was killed by SIGKILL at generation " in line
     assert RunOutputs(tmp_path).load_checkpoint()["generation"] >= 2  # the checkpoint is kept
 
 
