@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from objectives import Objective
 
 from .es import MirroredES
-from .loggers import Logger
+from .loggers import GuardedLogger, Logger
 from .meta import check_agents
 from .rankers import Ranker
 from .selection import Selection
@@ -207,4 +207,4 @@ def build(cfg: DictConfig) -> RunParts:
     logger = build_node(cfg.logger, "logger", "logger")
     if not isinstance(logger, Logger):
         raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.loggers.Logger")
-    return RunParts(task, selection, es, make_optimizer, logger, int(cfg.objective.agents))
+    return RunParts(task, selection, es, make_optimizer, GuardedLogger(logger), int(cfg.objective.agents))

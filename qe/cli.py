@@ -39,6 +39,7 @@ from .distributed import (
 )
 from .evaluator import EvaluationError
 from .identity import differences, rank_identity, rank_mismatch, run_identity
+from .loggers import LoggerError
 from .outputs import DirectoryInUse, RunLock, RunOutputs, atomic_write
 from .plots import final_position_histogram
 from .trainer import Trainer
@@ -312,7 +313,7 @@ def _app(cfg: DictConfig) -> None:
     except stopping.StopRequested as stop:
         print(f"{stop}; {checkpoint_note(run_dir)}", file=sys.stderr)
         sys.exit(stop.exit_code)
-    except EvaluationError as err:
+    except (EvaluationError, LoggerError) as err:
         print(f"error: {err}; {checkpoint_note(run_dir)}", file=sys.stderr)
         sys.exit(1)
 

@@ -81,3 +81,27 @@ def sweep_and_report(root: Path, *args: str) -> Path:
     )
     assert report.returncode == 0, report.stderr
     return root
+
+
+@pytest.fixture
+def mounted_tmpfs(tmp_path):
+    """``mount(options)`` mounts a tmpfs at a new folder and returns it (skips where this machine does
+    not allow mounting); every mount is undone at the end."""
+    import subprocess
+
+    mounts = []
+
+    def mount(options: str) -> Path:
+        where = tmp_path / f"tmpfs{len(mounts)}"
+        where.mkdir()
+        out = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)], capture_output=True
+        )
+        if out.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {out.stderr.decode().strip()}")
+        mounts.append(where)
+        return where
+
+    yield mount
+    for where in mounts:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)

@@ -8,3 +8,5 @@ name: ${objective.name}_${env.name}_s${seed}
 tags: [ "${objective.name}", "${env.name}" ]
 mode: offline                # offline | online | disabled
 log_checkpoint: true         # the final checkpoint.pt as a W&B artifact
+dir: null                    # where <dir>/wandb/ goes, W&B's data and cache included: null = the run directory
+init_timeout_s: 30           # online: how long to try to reach W&B before logging offline instead

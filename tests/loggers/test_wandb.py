@@ -1,9 +1,12 @@
 """Real offline W&B runs, read back from the run's transaction log."""
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
-from ..conftest import POINT_FAST, run_cli
+from ..conftest import POINT_FAST, ROOT, run_cli
 from . import wandb_records
 
 RUN = [*[o for o in POINT_FAST if o != "logger=local"], "logger=wandb", "logger.mode=offline"]
@@ -63,4 +66,68 @@ def test_unknown_wandb_mode_is_refused(tmp_path):
     out = run_cli(*RUN, "logger.mode=sometimes", f"hydra.run.dir={tmp_path}")
     assert out.returncode == 2
     assert "sometimes" in out.stderr and "offline" in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "metrics.jsonl").exists()
+
+
+def run_with_env(*args, env: dict):
+    cmd = [sys.executable, str(ROOT / "train.py"), *args]
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
+
+
+def test_a_read_only_home_neither_fails_the_run_nor_is_written_to(tmp_path, mounted_tmpfs):
+    home = mounted_tmpfs("ro,size=1m")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("WANDB_") or k == "WANDB_MODE"}
+    out = run_with_env(*RUN, f"hydra.run.dir={tmp_path / 'run'}", env={**env, "HOME": str(home)})
+    assert out.returncode == 0, out.stderr
+    assert "artifact" in wandb_records.kinds(wandb_logs(tmp_path / "run")[0])  # the checkpoint was staged
+    assert any((tmp_path / "run" / "wandb" / ".data").rglob("*"))  # where W&B staged it: the run's directory
+
+
+def test_online_without_an_api_key_logs_offline_with_a_warning(tmp_path):
+    env = {k: v for k, v in os.environ.items() if not k.startswith("WANDB_")}
+    out = run_with_env(
+        *RUN, "logger.mode=online", f"hydra.run.dir={tmp_path}", env={**env, "HOME": str(tmp_path)}
+    )
+    assert out.returncode == 0, out.stderr
+    assert "W&B online could not start (No API key configured." in out.stdout + out.stderr
+    assert "logging offline to" in out.stdout + out.stderr
+    (log,) = wandb_logs(tmp_path)
+    assert len([h for h in wandb_records.history(log) if "fitness_mean" in h]) == 3
+
+
+def test_online_without_a_network_falls_back_before_training(tmp_path):
+    env = {k: v for k, v in os.environ.items() if not k.startswith("WANDB_")}
+    env.update(
+        HOME=str(tmp_path), WANDB_API_KEY="0" * 40, WANDB_BASE_URL="http://127.0.0.1:9"
+    )  # nothing there
+    out = run_with_env(
+        *RUN, "logger.mode=online", "logger.init_timeout_s=3", f"hydra.run.dir={tmp_path}", env=env
+    )
+    assert out.returncode == 0, out.stderr
+    assert "W&B online could not start" in out.stdout + out.stderr
+    assert len(wandb_logs(tmp_path)) == 1 and len(metrics(tmp_path)) == 3
+
+
+def test_a_logger_that_fails_at_the_end_does_not_fail_a_finished_run(tmp_path):
+    out = run_cli(
+        *POINT_FAST, "logger._target_=tests.faulty_loggers.FailsAtTheEnd", f"hydra.run.dir={tmp_path}"
+    )
+    assert out.returncode == 0, out.stderr
+    assert (
+        "the logger (FailsAtTheEnd) failed in log_checkpoint (OSError: [Errno 28] No space left on device)"
+        in (out.stdout + out.stderr)
+    )
+    assert len(metrics(tmp_path)) == 3
+
+
+def test_a_logger_that_cannot_start_stops_the_run_before_training(tmp_path):
+    out = run_cli(
+        *POINT_FAST, "logger._target_=tests.faulty_loggers.FailsToStart", f"hydra.run.dir={tmp_path}"
+    )
+    assert out.returncode == 1
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith(
+        "error: the logger (FailsToStart) could not start: ConnectionError: the tracker's server refused the "
+        "connection; the checkpoint in"
+    )
     assert not (tmp_path / "metrics.jsonl").exists()
