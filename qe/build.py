@@ -14,9 +14,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from objectives import Objective
 
+from . import budget
 from .es import MirroredES
 from .loggers import GuardedLogger, Logger
 from .meta import check_agents
+from .noise import check_table_size
 from .rankers import Ranker
 from .selection import Selection
 from .tasks import Task
@@ -178,8 +180,9 @@ def check_config(cfg: DictConfig) -> None:
         raise ConfigError("objective.objectives is empty: name at least one objective")
 
 
-def build(cfg: DictConfig) -> RunParts:
-    """Instantiate task, objectives, ranker, ES and optimizer factory from the config."""
+def build(cfg: DictConfig, processes: int = 1) -> RunParts:
+    """Instantiate task, objectives, ranker, ES and optimizer factory from the config, refusing one whose
+    ``processes`` on this machine would not fit in its memory (``qe.budget``)."""
     check_config(cfg)
     objectives = {
         name: build_node(node, f"objective.objectives.{name}", "objective")
@@ -196,13 +199,19 @@ def build(cfg: DictConfig) -> RunParts:
         check_agents(cfg.objective.agents, objectives)
     except ValueError as err:
         raise ConfigError(f"objective: {err}") from err
-    noise = instantiate(cfg.noise)
-    es = MirroredES(noise, cfg.population, cfg.sigma, cfg.mirrored)
     task = build_node(cfg.env.task, "env.task", "env.task")
     try:
-        noise.check_dim(task.num_params)
+        check_table_size(cfg.noise.size, task.num_params)
     except ValueError as err:
         raise ConfigError(f"noise.size={cfg.noise.size}: {err}") from err
+    try:  # before the noise table is built: it may be the part that does not fit
+        budget.check_generation(
+            task, cfg.population, task.num_params, cfg.objective.agents, cfg.noise.size, processes
+        )
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    noise = instantiate(cfg.noise)
+    es = MirroredES(noise, cfg.population, cfg.sigma, cfg.mirrored)
     make_optimizer = instantiate(cfg.optimizer)
     logger = build_node(cfg.logger, "logger", "logger")
     if not isinstance(logger, Logger):

@@ -23,8 +23,8 @@ from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from . import stopping
-from .build import ConfigError, RunParts, build, check_group_choices
+from . import budget, stopping
+from .build import ConfigError, RunParts, build, check_config, check_group_choices
 from .distributed import (
     DistContext,
     close_group,
@@ -188,12 +188,16 @@ def train(
         torchrun = under_torchrun()
     except ValueError as err:
         raise ConfigError(str(err)) from err
-    parts = build(cfg)
+    check_config(cfg)
+    world = int(os.environ["WORLD_SIZE"]) if torchrun else resolve_workers(cfg.workers, concurrent_jobs)
+    parts = build(cfg, budget.processes_here(world))
+    if int(os.environ.get("RANK", "0")) == 0:
+        budget.announce_size(parts.task, cfg.population + cfg.center_episodes, world)
     if torchrun:
         return _train_torchrun(cfg, run_dir, parts, accepted)
     state, lock = claim(cfg, run_dir, parts, accepted)
     try:
-        return _train(cfg, run_dir, concurrent_jobs, parts, state)
+        return _train(cfg, run_dir, world, parts, state)
     finally:
         lock.release()
 
@@ -244,11 +248,8 @@ def _train_torchrun(
         close_group()
 
 
-def _train(
-    cfg: DictConfig, run_dir: str, concurrent_jobs: int, parts: RunParts, state: dict | None
-) -> Trainer:
-    """The run on this machine: in this process alone, or as rank 0 of ``workers`` started here."""
-    world = resolve_workers(cfg.workers, concurrent_jobs)
+def _train(cfg: DictConfig, run_dir: str, world: int, parts: RunParts, state: dict | None) -> Trainer:
+    """The run on this machine: in this process alone, or as rank 0 of ``world`` started here."""
     if world > cfg.population:
         raise ConfigError(f"workers={world} is more than the population of {cfg.population}")
     if world == 1:

@@ -6,6 +6,12 @@ import torch
 from torch import Tensor
 
 
+def check_table_size(size: int, dim: int) -> None:
+    """A table of ``size`` values must hold one ``dim``-long noise vector."""
+    if dim > size:
+        raise ValueError(f"noise table of size {size} is smaller than the {dim} parameters; raise noise.size")
+
+
 class NoiseTable:
     """A float32 table of N(0, 1) values built from ``seed``; ε_j = table[offset_j : offset_j + D].
 
@@ -22,10 +28,7 @@ class NoiseTable:
         self.table = torch.randn(self.size, generator=gen, dtype=torch.float32)
 
     def check_dim(self, dim: int) -> None:
-        if dim > self.size:
-            raise ValueError(
-                f"noise table of size {self.size} is smaller than the {dim} parameters; raise noise.size"
-            )
+        check_table_size(self.size, dim)
 
     def sample_offsets(self, count: int, dim: int, generator: torch.Generator) -> Tensor:
         """``count`` random offsets at which a ``dim``-long slice fits in the table."""

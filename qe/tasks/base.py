@@ -22,6 +22,14 @@ class Task(ABC):
     obs_dim: int | None = None
     #: Walls to draw on plots, as (n, 4) boxes [x_lo, x_hi, y_lo, y_hi], if the task has any.
     walls: Tensor | None = None
+    #: The most env steps one episode takes (None: the task has no env steps, as a function task).
+    episode_steps: int | None = None
+    #: Env steps per second this process measured at start-up, if it did (``qe.budget``).
+    steps_per_s: float | None = None
+
+    def memory_bytes(self) -> int:
+        """About how many bytes the task's evaluation holds in one process (``qe.budget``)."""
+        return 0
 
     @property
     @abstractmethod

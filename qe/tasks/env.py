@@ -98,6 +98,20 @@ class EnvTask(Task):
     def num_params(self) -> int:
         return self.policy.num_params
 
+    @property
+    def episode_steps(self) -> int:
+        return self.max_steps
+
+    @property
+    def steps_per_s(self) -> float | None:
+        return max(self.calibration.values()) if self.calibration else None
+
+    def memory_bytes(self) -> int:
+        """The K slots' policies (weights, and the parameter rows that load them: twice more) and
+        observation sums."""
+        p = self.policy
+        return self.batch_size * (3 * p.num_params * 4 + 2 * p.obs_dim * 8)
+
     def init_params(self, generator: torch.Generator) -> Tensor:
         return self.policy.init_params(generator)
 

@@ -49,6 +49,10 @@ class FunctionTask(Task):
     def num_params(self) -> int:
         return self.dim
 
+    def memory_bytes(self) -> int:
+        """A chunk's parameter rows and the noise they are built from."""
+        return self.chunk * self.dim * 4 * 2
+
     def init_params(self, generator: torch.Generator) -> Tensor:
         return self.init_std * torch.randn(self.dim, generator=generator)
 
