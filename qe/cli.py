@@ -7,6 +7,7 @@ the same jobs and applies the same update; rank 0 alone writes the outputs.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing as mp
 import os
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
@@ -40,7 +42,7 @@ from .distributed import (
 from .evaluator import EvaluationError
 from .identity import differences, rank_identity, rank_mismatch, run_identity
 from .loggers import LoggerError
-from .outputs import DirectoryInUse, RunLock, RunOutputs, atomic_write
+from .outputs import DirectoryInUse, OutputError, RunLock, RunOutputs, atomic_write
 from .plots import final_position_histogram
 from .trainer import Trainer
 
@@ -137,6 +139,14 @@ def check_resume(cfg: DictConfig, outputs: RunOutputs, parts: RunParts) -> dict 
             f"{outputs.dir} holds another run ({'; '.join(differ)}); resume it with its own config, "
             "or start elsewhere (hydra.run.dir=...)"
         )
+    done = int(state["generation"])
+    if cfg.generations < done:
+        raise ConfigError(
+            f"generations={cfg.generations} is below the {done} generations the checkpoint in {outputs.dir} "
+            f"holds; ask for generations >= {done} to continue it, or start elsewhere (hydra.run.dir=...)"
+        )
+    if cfg.generations == done:
+        log.info("the run in %s is complete: its checkpoint holds all %d generations", outputs.dir, done)
     return state
 
 
@@ -314,7 +324,7 @@ def _app(cfg: DictConfig) -> None:
     except stopping.StopRequested as stop:
         print(f"{stop}; {checkpoint_note(run_dir)}", file=sys.stderr)
         sys.exit(stop.exit_code)
-    except (EvaluationError, LoggerError) as err:
+    except (EvaluationError, LoggerError, OutputError) as err:
         print(f"error: {err}; {checkpoint_note(run_dir)}", file=sys.stderr)
         sys.exit(1)
 
@@ -356,9 +366,47 @@ def hydra_quoted(value: str) -> str:
     return "'" + re.sub(r"(\\+)$", lambda m: m.group(1) * 2, inner) + "'"
 
 
+INFO_FLAGS = {
+    "--help",
+    "-h",
+    "--hydra-help",
+    "--cfg",
+    "-c",
+    "--info",
+    "-i",
+    "--version",
+    "--shell-completion",
+}
+
+
+def check_output_dirs(overrides: list[str]) -> None:
+    """The directory a run or sweep writes to (``hydra.run.dir`` / ``hydra.sweep.dir`` as given, else the
+    working directory that holds the default ``outputs/`` and ``multirun/``) can be created and written:
+    a ``ConfigError`` naming it otherwise, before Hydra creates anything there."""
+    if set(overrides) & INFO_FLAGS:
+        return
+    given = {}
+    for arg in overrides:
+        key, sep, value = arg.partition("=")
+        if sep and key in ("hydra.run.dir", "hydra.sweep.dir"):
+            with contextlib.suppress(Exception):  # Hydra itself reports an override it cannot parse
+                given[key] = str(OverridesParser.create().parse_override(arg).value())
+    places = [(f"{k}={v}", v, "choose another") for k, v in given.items()] or [
+        (f"the working directory {os.getcwd()}", os.getcwd(), "run from another or set hydra.run.dir=...")
+    ]
+    for what, value, advice in places:
+        path = Path(value.split("${")[0] or ".").absolute()
+        found = next(p for p in (path, *path.parents) if p.exists())
+        if not found.is_dir():
+            raise ConfigError(f"{what}: {found} is a file, not a directory; {advice}")
+        if not os.access(found, os.W_OK | os.X_OK) or os.statvfs(found).f_flag & os.ST_RDONLY:
+            raise ConfigError(f"{what}: {found} cannot be written (read-only); {advice}")
+
+
 def main() -> None:
     try:
         check_group_choices(sys.argv[1:])
+        check_output_dirs(sys.argv[1:])
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)

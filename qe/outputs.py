@@ -11,10 +11,13 @@ directory is refused and a killed run's lock is taken over.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import fcntl
 import json
 import math
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -100,13 +103,46 @@ def read_rows(path: Path) -> tuple[list[dict], list[int]]:
     return rows, skipped
 
 
+class OutputError(RuntimeError):
+    """A run output could not be written (a full disk, a read-only one); the message says which and why."""
+
+
+FULL = (errno.ENOSPC, errno.EDQUOT)
+NEARLY_FULL = 1 << 20  # bytes free below which a failed write is put down to a full disk
+
+
+def output_error(path: Path, err: BaseException) -> OutputError:
+    """``err``, raised while writing ``path``, in words: a full disk is named as one even where the
+    writer hides it (torch's zip writer reports "unexpected pos")."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        free = None
+    code = getattr(err, "errno", None)
+    if code in FULL or (free is not None and free < NEARLY_FULL):
+        left = f"{free:,} bytes free" if free is not None else "no space left"
+        return OutputError(f"cannot write {path}: the disk holding it is full ({left})")
+    reason = os.strerror(code) if code else f"{type(err).__name__}: {err}".splitlines()[0]
+    return OutputError(f"cannot write {path}: {reason}")
+
+
 def atomic_write(path: Path, write) -> None:
-    """Write through ``write(tmp_path)`` then rename, so a reader never sees a partial file."""
+    """Write through ``write(tmp_path)`` then rename, so a reader never sees a partial file. A write
+    that fails (or is interrupted) removes its temporary file and leaves ``path`` as it was; an OS fault
+    is an ``OutputError`` naming the file."""
     tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        tmp.unlink(missing_ok=True)  # left by a process killed while writing
+        write(tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as err:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if isinstance(err, OSError | RuntimeError):
+            raise output_error(path, err) from err
+        raise
 
 
 class RunOutputs:
@@ -130,10 +166,13 @@ class RunOutputs:
         return self.metrics_path.exists() and self.metrics_path.stat().st_size > 0
 
     def append_metrics(self, row: dict) -> None:
-        with open(self.metrics_path, "a") as f:
-            f.write(metrics_line(row))
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with open(self.metrics_path, "a") as f:
+                f.write(metrics_line(row))
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as err:  # a line cut short is left out on reading, and rewritten on resume
+            raise output_error(self.metrics_path, err) from err
 
     def read_metrics(self) -> list[dict]:
         """The rows written so far; a last line cut short (a kill while appending) is left out."""
@@ -166,10 +205,7 @@ class RunOutputs:
             return
         self.checkpoints_dir.mkdir(exist_ok=True)
         kept = self.checkpoints_dir / f"gen_{state['generation']:05d}.pt"
-        tmp = kept.with_name(kept.name + ".tmp")
-        tmp.unlink(missing_ok=True)
-        os.link(self.checkpoint_path, tmp)
-        os.replace(tmp, kept)
+        atomic_write(kept, lambda tmp: os.link(self.checkpoint_path, tmp))
         for old in sorted(self.checkpoints_dir.glob("gen_*.pt"))[: -self.keep_checkpoints]:
             old.unlink()
 

@@ -11,6 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
+from .outputs import atomic_write  # noqa: E402
+
 
 def final_position_histogram(
     bc: np.ndarray, path: str | Path, walls: np.ndarray | None = None, title: str = "", bins: int = 60
@@ -46,6 +48,8 @@ def final_position_histogram(
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format=path.suffix[1:]))
+    finally:
+        plt.close(fig)
     return path

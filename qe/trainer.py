@@ -155,8 +155,8 @@ class Trainer:
         balance = self.evaluator.balance  # of the offspring's evaluation, before any centre is measured
         if not bool(valid_mask(ev).any()):
             raise EvaluationError(
-                f"every one of the {ev.fitness.numel()} offspring of generation {g} is invalid (non-finite "
-                "physics): the run stops here, its last checkpoint kept"
+                f"every one of the {ev.fitness.numel()} offspring of generation {g} is invalid (a non-finite "
+                "fitness, BC or observation): the run stops here, its last checkpoint kept"
             )
         utilities = self.selection.utilities(ev, g)
         grad = self.es.gradient(offspring, utilities)

@@ -28,3 +28,9 @@ def hangs_on_rank_0(params):
     if params.shape[0] > 2 and multiprocessing.parent_process() is None:
         time.sleep(10**6)
     return {"fitness": params.sum(dim=1), "bc": params[:, :2]}
+
+
+def overflowing(params):
+    """Finite fitness values whose mean overflows to infinity."""
+    n = params.shape[0]
+    return {"fitness": torch.full((n,), 1e308, dtype=torch.float64), "bc": params[:, :2]}

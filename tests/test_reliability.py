@@ -127,6 +127,26 @@ def test_ctrl_c_stops_a_task_that_hangs_with_the_resume_line(tmp_path):
     assert "continue with: python train.py" in line
 
 
+def test_a_disk_that_fills_keeps_the_last_checkpoint_and_the_run_resumes(mounted_tmpfs, undisturbed):
+    disk = mounted_tmpfs("size=150k")  # fills within a few generations of snapshots and checkpoints
+    run_dir = disk / "run"
+    out = run_cli(*SLOW_ENOUGH, "output.population_every=1", f"hydra.run.dir={run_dir}")
+    assert out.returncode == 1
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith(f"error: cannot write {run_dir}/") and "the disk holding it is full (" in line, (
+        line
+    )
+    done = RunOutputs(run_dir).load_checkpoint()["generation"]
+    assert 1 <= done < 12 and f"holds {done} completed generations; continue with: python train.py" in line
+    assert not list(run_dir.rglob("*.tmp"))  # no temporary file left behind
+    subprocess.run(["mount", "-o", "remount,size=20m", str(disk)], check=True)
+    command = shlex.split(line.split("continue with: ")[1])
+    resumed = run_cli(*command[2:])
+    assert resumed.returncode == 0, resumed.stderr
+    rows, center = outcome(run_dir)
+    assert rows == undisturbed[0] and torch.equal(center, undisturbed[1])
+
+
 def test_killed_while_writing_leaves_readable_outputs_and_resumes_exactly(tmp_path, undisturbed):
     rng = np.random.default_rng(0)
     for _ in range(4):  # SIGKILL at random moments, most of them inside a generation's writes

@@ -207,5 +207,52 @@ def test_a_generation_with_no_valid_offspring_stops_with_one_line(tmp_path):
     out = run_cli(*FUNCTION, "env.fn=tests.faulty_functions:all_nan", f"hydra.run.dir={tmp_path}")
     assert out.returncode == 1
     (line,) = out.stderr.strip().splitlines()
-    assert "every one of the 64 offspring of generation 0 is invalid" in line
+    assert "every one of the 64 offspring of generation 0 is invalid (a non-finite fitness, BC or" in line
     assert RunOutputs(tmp_path).load_checkpoint()["generation"] == 0  # the checkpoint before it is kept
+
+
+def test_metrics_stay_strict_json_when_a_mean_overflows(tmp_path):
+    out = run_cli(*FUNCTION, "env.fn=tests.faulty_functions:overflowing", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr
+
+    def refuse(constant):
+        raise ValueError(f"{constant} is not JSON")
+
+    lines = (tmp_path / "metrics.jsonl").read_text().splitlines()
+    rows = [json.loads(line, parse_constant=refuse) for line in lines]
+    assert [r["fitness_mean"] for r in rows] == [None] * 3  # inf, written as null
+    assert all(r != r for r in (row["fitness_mean"] for row in RunOutputs(tmp_path).read_metrics()))  # NaN
+
+
+def test_generations_below_the_checkpoints_are_refused(run_dir):
+    line = refused(run_dir, "generations=2")
+    assert line == (
+        f"error: generations=2 is below the 3 generations the checkpoint in {run_dir} holds; ask for "
+        "generations >= 3 to continue it, or start elsewhere (hydra.run.dir=...)"
+    )
+
+
+def test_a_complete_run_says_so(run_dir):
+    out = run_cli(*BASE, f"hydra.run.dir={run_dir}")
+    assert out.returncode == 0, out.stderr
+    assert f"the run in {run_dir} is complete: its checkpoint holds all 3 generations" in out.stdout
+    assert len(RunOutputs(run_dir).read_metrics()) == 3
+
+
+def test_a_run_directory_that_is_a_file_is_one_line_before_any_work(tmp_path):
+    (tmp_path / "taken").write_text("a file")
+    where = tmp_path / "taken" / "run"
+    out = run_cli(*BASE, f"hydra.run.dir={where}")
+    assert out.returncode == 2
+    assert out.stderr.strip() == (
+        f"error: hydra.run.dir={where}: {where.parent} is a file, not a directory; choose another"
+    )
+
+
+def test_a_read_only_run_directory_is_one_line_before_any_work(mounted_tmpfs):
+    disk = mounted_tmpfs("ro,size=1m")
+    out = run_cli(*BASE, f"hydra.run.dir={disk / 'run'}")
+    assert out.returncode == 2
+    assert out.stderr.strip() == (
+        f"error: hydra.run.dir={disk / 'run'}: {disk} cannot be written (read-only); choose another"
+    )
