@@ -1,6 +1,15 @@
 """Train with ES / E-ES / QE-ES: ``python train.py objective=quality_evolvability env=deceptive_point``."""
 
-from qe.cli import main
+import sys
+
+from qe import portable
 
 if __name__ == "__main__":
+    try:
+        portable.reexec(sys.argv[1:])  # before numpy and torch load, where portable=true asks for it
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    from qe.cli import main
+
     main()

@@ -14,6 +14,7 @@ mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their ne
 center_episodes: 5        # noiseless episodes of μ per generation, for `center_fitness` (logging only)
 resume: auto              # auto: continue if the run directory holds a checkpoint | true: must | false: refuse one
 progress: true            # progress bar
+portable: false           # true: the AVX2 kernels on every CPU, so a seed gives the same numbers on any x86-64 machine with AVX2 (command line only)
 
 noise:
   _target_: qe.noise.NoiseTable

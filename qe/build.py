@@ -120,6 +120,7 @@ VALUES: list[tuple[str, Callable[[Any], bool], str]] = [
     ("generations", at_least(0), "an integer >= 0"),
     ("mirrored", lambda v: isinstance(v, bool), "true or false"),
     ("progress", lambda v: isinstance(v, bool), "true or false"),
+    ("portable", lambda v: isinstance(v, bool), "true or false"),
     ("center_episodes", at_least(1), "an integer >= 1 (the centre's episodes give center_fitness)"),
     ("workers", lambda v: v == "auto" or at_least(1)(v), "auto or an integer >= 1"),
     ("worker_timeout_s", positive, "a finite number of seconds > 0"),

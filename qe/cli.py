@@ -25,7 +25,7 @@ from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from . import budget, stopping
+from . import budget, portable, stopping
 from .build import ConfigError, RunParts, build, check_config, check_group_choices
 from .distributed import (
     DistContext,
@@ -199,6 +199,11 @@ def train(
     except ValueError as err:
         raise ConfigError(str(err)) from err
     check_config(cfg)
+    if cfg.portable:
+        try:
+            portable.check_pinned()
+        except ValueError as err:
+            raise ConfigError(str(err)) from err
     world = int(os.environ["WORLD_SIZE"]) if torchrun else resolve_workers(cfg.workers, concurrent_jobs)
     parts = build(cfg, budget.processes_here(world))
     if int(os.environ.get("RANK", "0")) == 0:
@@ -407,7 +412,8 @@ def main() -> None:
     try:
         check_group_choices(sys.argv[1:])
         check_output_dirs(sys.argv[1:])
-    except ConfigError as err:
+        portable.reexec(sys.argv[1:])
+    except (ConfigError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     _app()

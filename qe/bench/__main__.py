@@ -1,18 +1,19 @@
-"""``python -m qe.bench <name>``: run one benchmark (``env``, ``novelty``, ``peers``, ``policy`` or
-``throughput``)."""
+"""``python -m qe.bench <name>``: run one benchmark (``env``, ``novelty``, ``peers``, ``policy``,
+``portable`` or ``throughput``)."""
 
 from __future__ import annotations
 
 import argparse
 
 from . import env as env_bench
-from . import novelty, peers, policy, throughput
+from . import novelty, peers, policy, portable, throughput
 
 BENCHES = {
     "env": env_bench.main,
     "novelty": novelty.main,
     "peers": peers.main,
     "policy": policy.main,
+    "portable": portable.main,
     "throughput": throughput.main,
 }
 
