@@ -332,6 +332,11 @@ def _app(cfg: DictConfig) -> None:
     except (EvaluationError, LoggerError, OutputError) as err:
         print(f"error: {err}; {checkpoint_note(run_dir)}", file=sys.stderr)
         sys.exit(1)
+    except MemoryError as err:  # beyond qe.budget's estimate
+        what = str(err).splitlines()[0] if str(err) else "an allocation failed"
+        print(f"error: out of memory ({what}): lower population, the policy's size or env.task.batch_size; "
+              f"{checkpoint_note(run_dir)}", file=sys.stderr)  # fmt: skip
+        sys.exit(1)
 
 
 def save_run_config(cfg: DictConfig, run_dir: str) -> None:
