@@ -24,9 +24,9 @@ def wrong_extra(params):
 
 def hangs_on_rank_0(params):
     """Answers the start-up probe (two rows), then never returns in the main process (rank 0): a
-    simulator that hangs. Elsewhere (a worker rank) it answers."""
-    if params.shape[0] > 2 and multiprocessing.parent_process() is None:
-        time.sleep(10**6)
+    simulator that hangs. Elsewhere (a worker rank) it answers, slowly enough that rank 0 gets work."""
+    if params.shape[0] > 2:
+        time.sleep(10**6 if multiprocessing.parent_process() is None else 0.1)
     return {"fitness": params.sum(dim=1), "bc": params[:, :2]}
 
 
