@@ -2,7 +2,7 @@
 
 import sys
 
-from qe import portable
+from qe.run import portable
 
 if __name__ == "__main__":
     try:
@@ -10,6 +10,6 @@ if __name__ == "__main__":
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
-    from qe.cli import main
+    from qe.run.cli import main
 
     main()

@@ -1,23 +1,28 @@
-# QE-ES training run. Every key below reaches the code; `python train.py --help` lists the groups.
+# A training run: a method (objective), a task (env) and a strategy, composed from the groups below;
+# `python train.py --help` lists every group's options. Every key below reaches a part that checks it.
 defaults:
-  - objective: quality_evolvability   # es | evolvability | entropy_evolvability | quality_evolvability | quality_entropy_evolvability
-  - env: deceptive_point              # point | directional_point | deceptive_point | function
+  - strategy: es                      # how offspring are drawn and the centre moved (a method may choose another)
+  - objective: quality_evolvability   # the method: its objectives and ranker (conf/objective/)
+  - env: deceptive_point              # the task (conf/env/)
   - optimizer: adam
   - logger: wandb                     # wandb (offline unless logger.mode=online) | local
-  - scale: laptop                     # laptop (minutes on 2 cores) | paper (SPEC §3: P = 10,000)
+  - scale: laptop                     # sets population, generations and sigma: laptop | paper
   - _self_
 
 seed: 0
-workers: auto             # evaluation processes (a gloo group on this machine); auto = every core
-worker_timeout_s: 600     # a rank silent this long (killed, frozen) ends the run, named in one line
+population: ???           # offspring per generation (set by scale)
+generations: ???          # (set by scale)
+sigma: ???                # the noise's standard deviation (set by scale)
 mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their negatives
-center_episodes: 5        # noiseless episodes of μ per generation, for `center_fitness` (logging only)
+center_episodes: 5        # noiseless episodes of each centre measured: center_fitness, the novelty archive, the agents' choice
+workers: auto             # evaluation processes (a gloo group on this machine); auto = every core
+worker_timeout_s: 600     # a rank that makes no progress, or goes silent, this long ends the run, named in one line
 resume: auto              # auto: continue if the run directory holds a checkpoint | true: must | false: refuse one
 progress: true            # progress bar
 portable: false           # true: the AVX2 kernels on every CPU, so a seed gives the same numbers on any x86-64 machine with AVX2 (command line only)
 
 noise:
-  _target_: qe.noise.NoiseTable
+  _target_: qe.algorithm.noise.NoiseTable
   size: 10000000          # float32 values (40 MB), rebuilt from `seed` by every process
   seed: 42
 

@@ -168,6 +168,7 @@ class PointWorld:
         self.trap = trap.in_metres(self.reach, wall_thickness) if trap is not None else None
         self.compliance = float(compliance)
         self.walls = self.trap.boxes() if self.trap is not None else torch.zeros(0, 4)
+        self.geometry = {"boxes": self.walls.tolist()} if self.trap is not None else None
         self.obs_dim = (5 if dynamics == "unicycle" else 3) + (2 if directional else 0)
         self.act_dim = 2
 
@@ -273,9 +274,9 @@ class PointEnv(EnvBase):
         self._state: PointState | None = None
 
     @property
-    def walls(self) -> Tensor:
-        """The trap's walls as (n, 4) boxes [x_lo, x_hi, y_lo, y_hi] (empty without a trap)."""
-        return self.world.walls
+    def geometry(self) -> dict | None:
+        """What the trap's walls look like from above, for plots (``Task.geometry``)."""
+        return self.world.geometry
 
     def _state_td(self, reward: Tensor | None = None) -> TensorDict:
         done = (self._state.t >= self.world.max_steps)[:, None]
@@ -319,9 +320,9 @@ class PointGymEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.world.act_dim,), np.float32)
 
     @property
-    def walls_xy(self) -> np.ndarray | None:
-        """The trap's walls as (n, 4) boxes [x_lo, x_hi, y_lo, y_hi] (None without a trap)."""
-        return self.world.walls.numpy() if self.world.trap is not None else None
+    def geometry(self) -> dict | None:
+        """What the trap's walls look like from above, for plots (``Task.geometry``)."""
+        return self.world.geometry
 
     def _observe(self) -> tuple[np.ndarray, dict]:
         res = self.world.results(self._state)

@@ -3,36 +3,23 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import TYPE_CHECKING
 
 from torch import Tensor
 
-from qe.stateful import SelectionPart
-
-if TYPE_CHECKING:
-    from qe.evaluation import Evaluation
+from qe.parts import Part
 
 
-class Objective(SelectionPart, ABC):
+class Objective(Part, ABC):
     """Maps a generation's evaluations to per-offspring scores (P,), higher is better.
 
     Called as ``obj(fitness=Tensor(P,), bc=Tensor(P, d), **extras)``; ``extras`` holds anything else a
-    task reports per offspring (for example ``escaped``), so new objectives can use it.
-
-    An objective that keeps state across generations (an archive) overrides the ``SelectionPart`` hooks
-    and ``observe`` (called with a policy's centre episodes when that policy is first measured, before any
-    of its offspring are scored); one whose scores depend on the generation overrides ``score``.
+    task reports per offspring (for example ``escaped``), so new objectives can use it. An objective that
+    keeps state across generations (an archive) keeps it through the ``qe.parts`` hooks: ``observe`` sees
+    each new policy's centre episodes before any of its offspring are scored, ``update`` the generation
+    once it is done.
     """
 
     name: str = "objective"
 
     @abstractmethod
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor: ...
-
-    def score(self, ev: Evaluation, generation: int) -> Tensor:
-        """Scores (P,) of this generation's offspring; by default ``self(fitness, bc, **extras)``."""
-        return self(fitness=ev.fitness, bc=ev.bc, **ev.extras)
-
-    def observe(self, center: Evaluation, generation: int) -> None:  # noqa: B027 (a hook)
-        """A new policy's centre episodes, measured for generation ``generation`` (stateless objectives
-        ignore them)."""

@@ -5,7 +5,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from qe.shaping import centered_ranks
+from qe import checks
+from qe.algorithm.shaping import centered_ranks
 
 from .base import Objective
 
@@ -34,10 +35,8 @@ class EntropyEvolvability(Objective):
 
     name = "entropy_evolvability"
 
-    def __init__(self, bandwidth: float = 1.0) -> None:
-        if bandwidth <= 0:
-            raise ValueError(f"EntropyEvolvability bandwidth must be > 0, got {bandwidth}")
-        self.bandwidth = bandwidth
+    def __init__(self, bandwidth: float) -> None:
+        self.bandwidth = checks.real("bandwidth", bandwidth, low=0.0, strict=True)
 
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:
         b = centered_ranks(bc.double().reshape(bc.shape[0], -1))

@@ -9,10 +9,13 @@ import torch
 from scipy.spatial import cKDTree
 from torch import Tensor
 
+from qe import checks
+
 from .base import Objective
 
 if TYPE_CHECKING:
-    from qe.evaluation import Evaluation
+    from qe.evaluation.records import Evaluation
+    from qe.parts import Generation
 
 ARCHIVE_RULES = ("center", "offspring", "none")
 
@@ -32,12 +35,9 @@ class Novelty(Objective):
 
     name = "novelty"
 
-    def __init__(self, k: int = 10, archive_add: str = "center") -> None:
-        if int(k) < 1:
-            raise ValueError(f"novelty k must be >= 1, got {k}")
-        if archive_add not in ARCHIVE_RULES:
-            raise ValueError(f"novelty archive_add={archive_add!r}; choose one of {list(ARCHIVE_RULES)}")
-        self.k, self.archive_add = int(k), archive_add
+    def __init__(self, k: int, archive_add: str) -> None:
+        self.k = checks.integer("k", k, low=1)
+        self.archive_add = checks.choice("archive_add", archive_add, ARCHIVE_RULES)
         self.archive = torch.zeros(0, 0, dtype=torch.float64)
 
     def add(self, bc: Tensor) -> None:
@@ -51,7 +51,7 @@ class Novelty(Objective):
             )
         self.archive = torch.cat([self.archive, bc])
 
-    def novelty(self, *, fitness: Tensor | None = None, bc: Tensor) -> Tensor:
+    def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:
         """N (P,) for BCs (P, d) against the archive."""
         b = bc.detach().double().reshape(bc.shape[0], -1)
         n = len(self.archive)
@@ -61,18 +61,15 @@ class Novelty(Objective):
         dist, _ = cKDTree(self.archive.numpy()).query(b.numpy(), k=k)
         return torch.from_numpy(np.asarray(dist, dtype=np.float64).reshape(b.shape[0], k).mean(axis=1))
 
-    def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:
-        return self.novelty(fitness=fitness, bc=bc)
-
     def observe(self, center: Evaluation, generation: int) -> None:
         """Conti et al.: each policy's BC joins the archive when it is first measured, so the current policy
         θ_t's BC is in the archive when its offspring are scored."""
         if self.archive_add == "center" and center.bc.numel():
             self.add(center.bc.double().mean(dim=0, keepdim=True))
 
-    def update(self, ev: Evaluation, center: Evaluation, generation: int) -> None:
+    def update(self, gen: Generation) -> None:
         if self.archive_add == "offspring":
-            self.add(ev.bc)
+            self.add(gen.evaluation.bc)
 
     def metrics(self) -> dict[str, float]:
         return {"archive_size": float(len(self.archive))}

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from torch import Tensor
 
-from qe.shaping import centered_ranks
+from qe import checks
+from qe.algorithm.shaping import centered_ranks
 
 from .base import Objective
 
@@ -19,8 +20,8 @@ class VarianceEvolvability(Objective):
 
     name = "evolvability"
 
-    def __init__(self, centered_bc_ranks: bool = False) -> None:
-        self.centered_bc_ranks = centered_bc_ranks
+    def __init__(self, centered_bc_ranks: bool) -> None:
+        self.centered_bc_ranks = checks.boolean("centered_bc_ranks", centered_bc_ranks)
 
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:
         b = bc.double().reshape(bc.shape[0], -1)

@@ -71,13 +71,13 @@ def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300):
 
 
 def sweep_and_report(root: Path, *args: str) -> Path:
-    """A real multirun into ``root`` (``train.py -m *args``), then ``python -m qe.report root``."""
+    """A real multirun into ``root`` (``train.py -m *args``), then ``python -m qe.analysis.report root``."""
     import subprocess
 
     out = run_cli("-m", *args, f"hydra.sweep.dir={root}", timeout=600)
     assert out.returncode == 0, out.stderr
     report = subprocess.run(
-        [sys.executable, "-m", "qe.report", str(root)], cwd=ROOT, capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "qe.analysis.report", str(root)], cwd=ROOT, capture_output=True, text=True, timeout=300
     )
     assert report.returncode == 0, report.stderr
     return root

@@ -1,6 +1,6 @@
 """Trackers that fail in the ways a real one can (a full disk, a lost connection)."""
 
-from qe.loggers import LocalLogger
+from qe.run.loggers import LocalLogger
 
 
 class FailsAtTheEnd(LocalLogger):

@@ -1,9 +1,9 @@
 import pytest
 
 from objectives import Objective
-from qe.build import build, group_options
-from qe.rankers import AdaptiveWeightedRanker, NSGA2Ranker, Ranker, ScalarRanker, WeightedRanker
-from qe.tasks import Task
+from qe.run.build import build, group_options
+from qe.algorithm.rankers import AdaptiveWeightedRanker, NSGA2Ranker, Ranker, ScalarRanker, WeightedRanker
+from qe.evaluation.tasks import Task
 
 from .conftest import ENVS, FAST, NOVELTY_OBJECTIVES, OBJECTIVES, run_cli
 

@@ -13,11 +13,11 @@ import pytest
 import torch
 from torch.distributed import TCPStore
 
-from qe.distributed import DistContext, main_store
-from qe.meta import best_center
-from qe.outputs import RunOutputs
-from qe.trainer import TIMING_KEYS
-from qe.work import LocalWork, StoreWork
+from qe.run.distributed import DistContext, main_store
+from qe.algorithm.meta import best_center
+from qe.run.outputs import RunOutputs
+from qe.run.trainer import TIMING_KEYS
+from qe.evaluation.work import LocalWork, StoreWork
 
 from .conftest import FAST, ROOT, run_cli
 
@@ -150,8 +150,8 @@ def test_a_worker_that_dies_while_starting_fails_the_run_at_once(tmp_path):
 
 
 def test_parallel_sweep_jobs_share_the_cores():
-    from qe.cli import jobs_at_once
-    from qe.distributed import resolve_workers
+    from qe.run.cli import jobs_at_once
+    from qe.run.distributed import resolve_workers
 
     assert [jobs_at_once(n, 16) for n in (None, 1, 4, -1, -2, -40)] == [1, 1, 4, 16, 15, 1]
     assert resolve_workers("auto", concurrent_jobs=jobs_at_once(2, 2)) == max(1, resolve_workers("auto") // 2)

@@ -1,8 +1,8 @@
 import pytest
 import torch
 
-from qe.es import MirroredES
-from qe.noise import NoiseTable
+from qe.algorithm.es import MirroredES
+from qe.algorithm.noise import NoiseTable
 
 
 @pytest.fixture(scope="module")

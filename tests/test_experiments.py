@@ -7,7 +7,7 @@ from hydra import compose, initialize_config_module
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
-from qe.build import check_config, check_group_choices, group_options
+from qe.run.build import check_config, check_group_choices, group_options
 
 METHODS = {"es", "evolvability", "quality_evolvability"}
 ANT = {"ant", "directional_ant", "deceptive_ant"}

@@ -1,7 +1,7 @@
-"""A run's identity (``qe.identity``): which keys define a run, and the refusal's one-line account of
+"""A run's identity (``qe.run.identity``): which keys define a run, and the refusal's one-line account of
 how two runs differ."""
 
-from qe.identity import NAMED_DIFFERENCES, differences, resumable, run_identity
+from qe.run.identity import NAMED_DIFFERENCES, differences, resumable, run_identity
 
 
 def test_what_may_change_on_resume_is_left_out_of_the_identity(compose_cfg):

@@ -5,13 +5,13 @@ import pytest
 import torch
 
 from objectives import Fitness, Novelty
-from qe.build import ConfigError
-from qe.cli import train
-from qe.evaluation import Evaluation
-from qe.meta import Agent, MetaPopulation, agents_state, best_center
-from qe.outputs import RunOutputs
+from qe.run.build import ConfigError
+from qe.run.cli import train
+from qe.evaluation.records import Evaluation
+from qe.algorithm.meta import Agent, MetaPopulation, agents_state, best_center
+from qe.run.outputs import RunOutputs
 from qe.seeding import INIT_STREAM, generator
-from qe.trainer import TIMING_KEYS
+from qe.run.trainer import TIMING_KEYS
 
 from .conftest import POINT_FAST, run_cli
 

@@ -7,8 +7,8 @@ import json
 import pytest
 import torch
 
-from qe.cli import train
-from qe.trainer import TIMING_KEYS
+from qe.run.cli import train
+from qe.run.trainer import TIMING_KEYS
 
 from .conftest import NOVELTY_OBJECTIVES, POINT_FAST, run_cli
 from .loggers import wandb_records

@@ -1,6 +1,6 @@
 import torch
 
-from qe.obs_norm import ObsNormalizer
+from qe.evaluation.obs_norm import ObsNormalizer
 
 
 def test_initial_statistics_are_mean_0_std_1():

@@ -3,7 +3,7 @@
 import numpy as np
 import torch
 
-from qe.outputs import RunOutputs
+from qe.run.outputs import RunOutputs
 
 
 def test_metrics_append_read_and_truncate(tmp_path):

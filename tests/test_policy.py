@@ -3,7 +3,7 @@ import pytest
 import threadpoolctl
 import torch
 
-from qe.policy import MLPPolicy, aligned, stacked
+from qe.evaluation.policy import MLPPolicy, aligned, stacked
 
 
 @pytest.mark.parametrize(

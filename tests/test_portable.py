@@ -6,11 +6,11 @@ import sys
 
 import pytest
 
-from qe.build import ConfigError
-from qe.cli import train
-from qe.outputs import RunOutputs
-from qe.portable import cpu_flags, pinned_environment
-from qe.trainer import TIMING_KEYS
+from qe.run.build import ConfigError
+from qe.run.cli import train
+from qe.run.outputs import RunOutputs
+from qe.run.portable import cpu_flags, pinned_environment
+from qe.run.trainer import TIMING_KEYS
 
 from .conftest import POINT_FAST, ROOT
 

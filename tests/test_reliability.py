@@ -14,13 +14,13 @@ import pytest
 import torch
 
 from objectives import Fitness
-from qe.cli import hydra_quoted, train
-from qe.meta import best_center
-from qe.outputs import RunOutputs
-from qe.rankers import ScalarRanker
-from qe.selection import Selection
-from qe.tasks import Evaluation
-from qe.trainer import TIMING_KEYS
+from qe.run.cli import hydra_quoted, train
+from qe.algorithm.meta import best_center
+from qe.run.outputs import RunOutputs
+from qe.algorithm.rankers import ScalarRanker
+from qe.algorithm.selection import Selection
+from qe.evaluation.tasks import Evaluation
+from qe.run.trainer import TIMING_KEYS
 
 from .conftest import FAST, ROOT, run_cli
 from .test_distributed import free_port
@@ -182,7 +182,7 @@ def test_metrics_line_cut_short_is_ignored_and_dropped_on_resume(tmp_path, undis
 def faulty(fault):
     return [
         "env=gym", f"env.id=tests.faulty_envs:qe_test/Point-{fault}-v0", "env.info_keys=[fitness,bc]",
-        "env.task.extra_keys=[]", "env.task.make_env._target_=qe.tasks.make_gym_env", "env.task.batch_size=8",
+        "env.task.extra_keys=[]", "env.task.make_env._target_=qe.evaluation.tasks.make_gym_env", "env.task.batch_size=8",
     ]  # fmt: skip
 
 

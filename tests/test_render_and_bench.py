@@ -51,7 +51,7 @@ def test_render_writes_a_gif_of_the_centre_policy(tmp_path):
 
 
 def render(*args):
-    cmd = [sys.executable, "-m", "qe.render", *map(str, args)]
+    cmd = [sys.executable, "-m", "qe.analysis.render", *map(str, args)]
     return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
 
 
@@ -70,7 +70,7 @@ def test_render_makes_no_env_whose_id_is_not_registered(tmp_path):
 
 def test_render_refuses_a_run_without_a_checkpoint(tmp_path):
     res = subprocess.run(
-        [sys.executable, "-m", "qe.render", str(tmp_path)],
+        [sys.executable, "-m", "qe.analysis.render", str(tmp_path)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -163,7 +163,7 @@ def test_policy_benchmark_times_every_form_alone_and_beside_the_physics(capsys):
 
 def test_torch_layout_is_torch_linears_parameter_order():
     from qe.bench.peers import torch_layout
-    from qe.policy import MLPPolicy
+    from qe.evaluation.policy import MLPPolicy
 
     pol = MLPPolicy(5, 3, hidden=(4,))
     theta = pol.init_params(torch.Generator().manual_seed(0))

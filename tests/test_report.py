@@ -1,4 +1,4 @@
-"""A tiny multirun (in parallel, joblib) on the point robot, through to ``python -m qe.report``."""
+"""A tiny multirun (in parallel, joblib) on the point robot, through to ``python -m qe.analysis.report``."""
 
 import json
 
@@ -6,7 +6,7 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from qe.report import METHODS
+from qe.analysis.report import METHODS
 
 from .conftest import POINT_FAST, sweep_and_report
 

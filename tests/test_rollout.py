@@ -11,11 +11,11 @@ from tensordict import TensorDict
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from qe.evaluation import Jobs
-from qe.rollout import DirectStep, stream_episodes
-from qe.tasks import EnvTask
-from qe.tasks.gym import make_gym_env
-from qe.work import LocalWork
+from qe.evaluation.records import Jobs
+from qe.evaluation.rollout import DirectStep, stream_episodes
+from qe.evaluation.tasks import EnvTask
+from qe.evaluation.tasks.gym import make_gym_env
+from qe.evaluation.work import LocalWork
 
 RESULTS = ("fitness", "bc", "episode_length", "invalid")
 
@@ -133,7 +133,7 @@ def test_direct_step_completes_what_step_would_and_steps_a_complete_env_bare():
 
 
 def test_an_incomplete_torchrl_env_trains_the_same_through_the_loop():
-    from qe.policy import MLPPolicy
+    from qe.evaluation.policy import MLPPolicy
 
     env, pol = HalfDoneEnv(k=3, length=4), MLPPolicy(2, 1, hidden=(4,))
     params = torch.stack([pol.init_params(torch.Generator().manual_seed(i)) for i in range(5)])
@@ -178,7 +178,7 @@ class NaNStartEnv(HalfDoneEnv):
 
 
 def test_a_non_finite_observation_is_normalised_to_zero_and_a_large_one_clipped():
-    from qe.policy import MLPPolicy
+    from qe.evaluation.policy import MLPPolicy
 
     env, pol = NaNStartEnv(k=1, length=2), MLPPolicy(2, 1, hidden=(4,))
     params = pol.init_params(torch.Generator().manual_seed(0))[None]

@@ -10,9 +10,9 @@ import sys
 
 import pytest
 
-from qe.build import ConfigError, build
-from qe.cli import train
-from qe.outputs import RunOutputs
+from qe.run.build import ConfigError, build
+from qe.run.cli import train
+from qe.run.outputs import RunOutputs
 
 from .conftest import FAST, ROOT, run_cli
 
@@ -85,7 +85,7 @@ def test_what_may_change_on_resume_does(run_dir):
 
 def test_a_second_live_run_in_the_directory_is_refused_naming_its_pid(run_dir):
     holder = subprocess.Popen(
-        [sys.executable, "-c", f"from qe.outputs import RunOutputs; l = RunOutputs({str(run_dir)!r}).lock(); "
+        [sys.executable, "-c", f"from qe.run.outputs import RunOutputs; l = RunOutputs({str(run_dir)!r}).lock(); "
          "print('locked', flush=True); input()"],
         cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip

@@ -4,9 +4,9 @@ import pytest
 import torch
 
 from objectives import Fitness, VarianceEvolvability
-from qe.evaluation import Evaluation
-from qe.rankers import NSGA2Ranker, ScalarRanker
-from qe.selection import Selection
+from qe.evaluation.records import Evaluation
+from qe.algorithm.rankers import NSGA2Ranker, ScalarRanker
+from qe.algorithm.selection import Selection
 
 from .stateful_objectives import ArchiveBonus
 
@@ -72,6 +72,6 @@ def test_describe_names_the_classes_not_the_state():
         == before
         == {
             "objectives": {"bonus": "tests.stateful_objectives.ArchiveBonus"},
-            "ranker": "qe.rankers.scalar.ScalarRanker",
+            "ranker": "qe.algorithm.rankers.scalar.ScalarRanker",
         }
     )

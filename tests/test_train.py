@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import torch
 
-from qe.cli import train
+from qe.run.cli import train
 from qe.seeding import INIT_STREAM, generator
-from qe.trainer import TIMING_KEYS
+from qe.run.trainer import TIMING_KEYS
 
 from .conftest import FAST, OBJECTIVES, POINT_ENVS, POINT_FAST, run_cli
 
@@ -128,10 +128,10 @@ def test_function_task_from_the_command_line_improves_fitness(tmp_path):
         ("objective=es,nope", "unknown objective 'nope'"),
         ("env=walker", "unknown env 'walker'; choose one of ['ant', 'deceptive_ant',"),
         ("logger=tensorboard", "unknown logger 'tensorboard'; choose one of ['local', 'wandb']"),
-        ("objective.ranker._target_=qe.rankers.Borda", "objective.ranker._target_='qe.rankers.Borda' cannot"),
+        ("objective.ranker._target_=qe.algorithm.rankers.Borda", "objective.ranker._target_='qe.algorithm.rankers.Borda' cannot"),
         (
-            "objective.ranker._target_=qe.rankers.Borda",
-            "['qe.rankers.ScalarRanker', 'qe.rankers.NSGA2Ranker', 'qe.rankers.WeightedRanker',",
+            "objective.ranker._target_=qe.algorithm.rankers.Borda",
+            "['qe.algorithm.rankers.ScalarRanker', 'qe.algorithm.rankers.NSGA2Ranker', 'qe.algorithm.rankers.WeightedRanker',",
         ),
         ("~objective.objectives.evolvability", "NSGA2Ranker ranks at least 2 objectives, got 1"),
         ("workers=65", "workers=65 is more than the population of 64"),

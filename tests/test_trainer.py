@@ -4,11 +4,11 @@ of another seed or method is refused."""
 import pytest
 import torch
 
-from qe.build import ConfigError
-from qe.cli import train
-from qe.outputs import RunOutputs
+from qe.run.build import ConfigError
+from qe.run.cli import train
+from qe.run.outputs import RunOutputs
 from qe.seeding import INIT_STREAM, generator
-from qe.trainer import TIMING_KEYS
+from qe.run.trainer import TIMING_KEYS
 
 from .conftest import POINT_FAST, run_cli
 
@@ -29,7 +29,7 @@ def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):
     )
     assert state["method"] == {
         "objectives": {"fitness": "tests.stateful_objectives.ArchiveBonus"},
-        "ranker": "qe.rankers.scalar.ScalarRanker",
+        "ranker": "qe.algorithm.rankers.scalar.ScalarRanker",
     }
     archive = state["selection"]["objectives"]["fitness"]
     assert archive["generations"] == [0, 1, 2] and archive["archive"].shape == (3, 2)

@@ -8,9 +8,9 @@ import torch
 from omegaconf import OmegaConf
 
 from objectives import Fitness, VarianceEvolvability
-from qe.rankers import NSGA2Ranker
-from qe.report import METHODS, Run, label
-from qe.trap_law import sweep_rows, trapped_top_share, wilson
+from qe.algorithm.rankers import NSGA2Ranker
+from qe.analysis.report import METHODS, Run, label
+from qe.analysis.outcomes import sweep_rows, trapped_top_share, wilson
 
 from .conftest import POINT_FAST, sweep_and_report
 from .test_report import shows_data

@@ -1,4 +1,4 @@
-"""A run directory from elsewhere is data: reading it (``qe.report``, ``qe.render``) never runs its code."""
+"""A run directory from elsewhere is data: reading it (``qe.analysis.report``, ``qe.analysis.render``) never runs its code."""
 
 import base64
 import os
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from qe.trap_law import trapped_top_share
-from qe.trust import UntrustedConfig, check_trusted, project_targets, targets
+from qe.analysis.outcomes import trapped_top_share
+from qe.analysis.trust import UntrustedConfig, check_trusted, project_targets, targets
 
 from .conftest import OBJECTIVES, POINT_FAST, ROOT, run_cli
 
@@ -118,7 +118,7 @@ def test_report_refuses_a_payload_in_one_line_and_reads_a_cut_metrics_line(tmp_p
         cmd = [
             sys.executable,
             "-m",
-            "qe.report",
+            "qe.analysis.report",
             str(tmp_path / "sweep"),
             "--out",
             str(tmp_path / "r"),

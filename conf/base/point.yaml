@@ -2,7 +2,7 @@
 # (envs/point.py), 500 robots stepped together per worker behind one TorchRL env.
 paper_generations: 200
 task:
-  _target_: qe.tasks.EnvTask
+  _target_: qe.evaluation.tasks.EnvTask
   make_env:
     _target_: envs.PointEnv
     _partial_: true

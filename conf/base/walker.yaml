@@ -1,10 +1,10 @@
 # Shared by the PyBullet robot envs (env/ant.yaml and the others): K copies of a gymnasium id stepped
-# behind one TorchRL env (qe.tasks.make_gym_env), with the paper's 2 × 256 tanh policy.
+# behind one TorchRL env (qe.evaluation.tasks.make_gym_env), with the paper's 2 × 256 tanh policy.
 info_keys: [fitness, bc]
 task:
-  _target_: qe.tasks.EnvTask
+  _target_: qe.evaluation.tasks.EnvTask
   make_env:
-    _target_: qe.tasks.make_gym_env
+    _target_: qe.evaluation.tasks.make_gym_env
     _partial_: true
     env_id: ${env.id}
     info_keys: ${env.info_keys}

@@ -5,7 +5,7 @@ dim: 10
 init_std: 1.0
 paper_generations: 200
 task:
-  _target_: qe.tasks.FunctionTask
+  _target_: qe.evaluation.tasks.FunctionTask
   fn: ${..fn}
   dim: ${..dim}
   init_std: ${..init_std}

@@ -5,9 +5,9 @@ id: qe/DeceptivePoint-v0
 info_keys: [fitness, bc, escaped]
 paper_generations: 200
 task:
-  _target_: qe.tasks.EnvTask
+  _target_: qe.evaluation.tasks.EnvTask
   make_env:
-    _target_: qe.tasks.make_torchrl_gym_env
+    _target_: qe.evaluation.tasks.make_torchrl_gym_env
     _partial_: true
     env_id: ${env.id}
     info_keys: ${env.info_keys}

@@ -1,6 +1,6 @@
 # Weights & Biases. Offline by default: the run is kept under <run dir>/wandb/ (`wandb sync` uploads it);
 # logger.mode=online logs live. The W&B run id is kept in checkpoint.pt, so `resume=true` continues it.
-_target_: qe.loggers.WandbLogger
+_target_: qe.run.loggers.WandbLogger
 project: qe-es
 entity: null                 # your W&B user or team (online)
 group: ${env.name}           # runs of one task side by side

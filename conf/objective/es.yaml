@@ -1,9 +1,8 @@
 # ES (Salimans et al. 2017): fitness, centered ranks.
+defaults:
+  - part@objectives.fitness: fitness
+  - ranker@ranker: centered_ranks
+  - _self_
 name: es
-agents: 1                 # meta-population M (Conti et al.); > 1 needs an objective named novelty
-objectives:
-  fitness:
-    _target_: objectives.Fitness
-ranker:
-  _target_: qe.rankers.ScalarRanker
-  mode: centered_ranks
+label: ES
+color: "#1f77b4"

@@ -1,11 +1,10 @@
-# NS-ES (Conti et al. 2018): novelty against an archive of past policies' BCs, centered ranks.
+# NS-ES (Conti et al. 2018): novelty against an archive of past policies' BCs, centered ranks, with a
+# meta-population of agents chosen by novelty.
+defaults:
+  - part@objectives.novelty: novelty
+  - ranker@ranker: centered_ranks
+  - override /strategy@_global_.strategy: meta_population
+  - _self_
 name: novelty
-agents: 5                 # Conti et al.'s M agents: each generation one, chosen by novelty, is updated
-objectives:
-  novelty:
-    _target_: objectives.Novelty
-    k: 10                 # nearest archive entries averaged
-    archive_add: center   # each new policy's BC joins the archive when first measured (Conti et al.)
-ranker:
-  _target_: qe.rankers.ScalarRanker
-  mode: centered_ranks
+label: NS-ES
+color: "#8c564b"

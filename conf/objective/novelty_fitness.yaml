@@ -1,13 +1,10 @@
-# NSR-ES (Conti et al. 2018): the mean of the centered ranks of fitness and novelty.
+# NSR-ES (Conti et al. 2018): the mean of the centered ranks of fitness and novelty, meta-population.
+defaults:
+  - part@objectives.fitness: fitness
+  - part@objectives.novelty: novelty
+  - ranker@ranker: weighted
+  - override /strategy@_global_.strategy: meta_population
+  - _self_
 name: novelty_fitness
-agents: 5                 # Conti et al.'s M agents: each generation one, chosen by novelty, is updated
-objectives:
-  fitness:
-    _target_: objectives.Fitness
-  novelty:
-    _target_: objectives.Novelty
-    k: 10
-    archive_add: center
-ranker:
-  _target_: qe.rankers.WeightedRanker
-  weights: [0.5, 0.5]
+label: NSR-ES
+color: "#e377c2"

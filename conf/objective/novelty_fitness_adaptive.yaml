@@ -1,16 +1,10 @@
-# NSRA-ES (Conti et al. 2018): w · ranks(fitness) + (1 − w) · ranks(novelty), w starting at 1 and moving
-# towards novelty by delta after `patience` generations without a better centre fitness, back on improvement.
+# NSRA-ES (Conti et al. 2018): fitness and novelty with an adaptive weight, meta-population.
+defaults:
+  - part@objectives.fitness: fitness
+  - part@objectives.novelty: novelty
+  - ranker@ranker: adaptive_weighted
+  - override /strategy@_global_.strategy: meta_population
+  - _self_
 name: novelty_fitness_adaptive
-agents: 5                 # Conti et al.'s M agents: each generation one, chosen by novelty, is updated
-objectives:
-  fitness:
-    _target_: objectives.Fitness
-  novelty:
-    _target_: objectives.Novelty
-    k: 10
-    archive_add: center
-ranker:
-  _target_: qe.rankers.AdaptiveWeightedRanker
-  delta: 0.05
-  patience: 10
-  initial_weight: 1.0
+label: NSRA-ES
+color: "#7f7f7f"

@@ -1,12 +1,9 @@
 # QE-ES with the entropy form of evolvability: fitness and the MaxEnt weights, NSGA-II ranking.
+defaults:
+  - part@objectives.fitness: fitness
+  - part@objectives.entropy_evolvability: entropy_evolvability
+  - ranker@ranker: nsga2
+  - _self_
 name: quality_entropy_evolvability
-agents: 1                 # meta-population M (Conti et al.); > 1 needs an objective named novelty
-objectives:
-  fitness:
-    _target_: objectives.Fitness
-  entropy_evolvability:
-    _target_: objectives.EntropyEvolvability
-    bandwidth: 1.0
-ranker:
-  _target_: qe.rankers.NSGA2Ranker
-  normalization: population
+label: QE-ES (entropy)
+color: "#9467bd"

@@ -1,13 +1,9 @@
-# Quality Evolvability ES (QE-ES): fitness and variance evolvability, NSGA-II ranking
-# (fronts, then crowding; crowding normalised over the population as in the QE-ES code).
+# Quality Evolvability ES (QE-ES): fitness and variance evolvability, NSGA-II ranking.
+defaults:
+  - part@objectives.fitness: fitness
+  - part@objectives.evolvability: evolvability
+  - ranker@ranker: nsga2
+  - _self_
 name: quality_evolvability
-agents: 1                 # meta-population M (Conti et al.); > 1 needs an objective named novelty
-objectives:
-  fitness:
-    _target_: objectives.Fitness
-  evolvability:
-    _target_: objectives.VarianceEvolvability
-    centered_bc_ranks: false
-ranker:
-  _target_: qe.rankers.NSGA2Ranker
-  normalization: population
+label: QE-ES
+color: "#2ca02c"

@@ -1,13 +1,9 @@
 # Quality novelty: fitness and novelty, NSGA-II ranking (the QE authors' later code, "quality_innovation").
+defaults:
+  - part@objectives.fitness: fitness
+  - part@objectives.novelty: novelty
+  - ranker@ranker: nsga2
+  - _self_
 name: quality_novelty
-agents: 1                 # meta-population M (Conti et al.); > 1 needs an objective named novelty
-objectives:
-  fitness:
-    _target_: objectives.Fitness
-  novelty:
-    _target_: objectives.Novelty
-    k: 10
-    archive_add: center
-ranker:
-  _target_: qe.rankers.NSGA2Ranker
-  normalization: population
+label: QN-ES
+color: "#bcbd22"

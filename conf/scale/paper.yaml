@@ -1,5 +1,5 @@
 # @package _global_
-# The paper's settings (SPEC §3): P = 10,000, σ = 0.02, Adam lr 0.01, L2 0.005, mirrored sampling,
+# The paper's settings: P = 10,000, σ = 0.02, Adam lr 0.01, L2 0.005, mirrored sampling,
 # centered ranks; Ant 200 and Humanoid 800 generations (each env config's `paper_generations`).
 population: 10000
 generations: ${env.paper_generations}

@@ -200,21 +200,17 @@ class WalkerEnv(gym.Env):
         return info
 
     @property
-    def walls_xy(self) -> np.ndarray | None:
-        """The trap's walls seen from above, as (n, 4) boxes [x_lo, x_hi, y_lo, y_hi] (None without)."""
+    def geometry(self) -> dict | None:
+        """The trap's walls seen from above, for plots (``Task.geometry``): boxes [x_lo, x_hi, y_lo,
+        y_hi] (None without a trap)."""
         if not self.deceptive:
             return None
-        return np.array(
-            [
-                [
-                    b.center[0] - b.half_extents[0],
-                    b.center[0] + b.half_extents[0],
-                    b.center[1] - b.half_extents[1],
-                    b.center[1] + b.half_extents[1],
-                ]
-                for b in self.spec_robot.trap
-            ]
-        )
+        boxes = [
+            [b.center[0] - h[0], b.center[0] + h[0], b.center[1] - h[1], b.center[1] + h[1]]
+            for b in self.spec_robot.trap
+            for h in [b.half_extents]
+        ]
+        return {"boxes": [[float(v) for v in box] for box in boxes]}
 
     @property
     def torso_xyz(self) -> tuple[float, float, float]:

@@ -18,7 +18,7 @@ import torch
 
 import envs
 from envs.bullet import WalkerEnv
-from qe.tasks import make_torchrl_gym_env
+from qe.evaluation.tasks import make_torchrl_gym_env
 
 
 def _rate(loop, steps: int) -> float:

@@ -22,8 +22,8 @@ import torch
 from hydra import compose, initialize_config_module
 
 from qe.bench.throughput import bare_rate
-from qe.cli import train
-from qe.policy import MLPPolicy
+from qe.run.cli import train
+from qe.evaluation.policy import MLPPolicy
 
 ENV_ID = "qe/Ant-v0"
 

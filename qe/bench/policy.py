@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from envs.bullet import WalkerEnv
-from qe.policy import MLPPolicy, one_blas_thread
+from qe.evaluation.policy import MLPPolicy, one_blas_thread
 
 ROBOTS = ("ant", "humanoid")
 

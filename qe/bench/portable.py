@@ -19,8 +19,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from qe.outputs import read_rows
-from qe.trainer import TIMING_KEYS
+from qe.run.outputs import read_rows
+from qe.run.trainer import TIMING_KEYS
 
 ROOT = Path(__file__).resolve().parents[2]
 ENVS = {

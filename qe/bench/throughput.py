@@ -33,15 +33,15 @@ from hydra import compose, initialize_config_module
 
 from envs.bullet import WalkerEnv
 from objectives import Fitness, VarianceEvolvability
-from qe.cli import train
-from qe.es import MirroredES
-from qe.noise import NoiseTable
-from qe.rankers import NSGA2Ranker
+from qe.run.cli import train
+from qe.algorithm.es import MirroredES
+from qe.algorithm.noise import NoiseTable
+from qe.algorithm.rankers import NSGA2Ranker
 from qe.seeding import RECORD_STREAM, episode_seeds, generator
-from qe.selection import Selection
-from qe.tasks import Evaluation
-from qe.tasks.gym import BatchedGymEnv
-from qe.trainer import population_metrics
+from qe.algorithm.selection import Selection
+from qe.evaluation.tasks import Evaluation
+from qe.evaluation.tasks.gym import BatchedGymEnv
+from qe.run.trainer import population_metrics
 
 
 class RecordingGymEnv(BatchedGymEnv):

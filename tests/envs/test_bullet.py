@@ -7,8 +7,8 @@ from torchrl.envs.utils import check_env_specs
 
 import envs
 from envs.bullet import ANT, HUMANOID, WalkerEnv
-from qe.policy import MLPPolicy
-from qe.tasks import make_gym_env
+from qe.evaluation.policy import MLPPolicy
+from qe.evaluation.tasks import make_gym_env
 
 SIZES = {
     "qe/Ant-v0": (28, 8, 75_272),

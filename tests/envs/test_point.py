@@ -8,10 +8,10 @@ from tensordict import TensorDict
 
 import envs  # noqa: F401
 from envs import PointEnv, PointWorld, TrapShape
-from qe.policy import MLPPolicy
-from qe.rollout import stream_episodes
-from qe.tasks import EnvTask, Jobs, assemble, make_gym_env, make_torchrl_gym_env
-from qe.work import LocalWork
+from qe.evaluation.policy import MLPPolicy
+from qe.evaluation.rollout import stream_episodes
+from qe.evaluation.tasks import EnvTask, Jobs, assemble, make_gym_env, make_torchrl_gym_env
+from qe.evaluation.work import LocalWork
 
 
 def run(env, actions):

@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from objectives import Novelty
-from qe.evaluation import Evaluation
+from qe.evaluation.records import Evaluation
 
 
 def brute_force(bc, archive, k):

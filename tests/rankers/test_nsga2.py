@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from qe.rankers import NSGA2Ranker, crowding_distance, pareto_fronts
+from qe.algorithm.rankers import NSGA2Ranker, crowding_distance, pareto_fronts
 
 
 def brute_fronts(s):

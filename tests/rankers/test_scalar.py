@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from qe.rankers import ScalarRanker
+from qe.algorithm.rankers import ScalarRanker
 
 
 def test_centered_ranks_mode():

@@ -3,8 +3,8 @@
 import pytest
 import torch
 
-from qe.evaluation import Evaluation
-from qe.rankers import AdaptiveWeightedRanker, WeightedRanker
+from qe.evaluation.records import Evaluation
+from qe.algorithm.rankers import AdaptiveWeightedRanker, WeightedRanker
 
 
 def test_weighted_sum_of_centered_ranks_by_hand():

@@ -7,8 +7,8 @@ import re
 import pytest
 import torch
 
-from qe.tasks import EnvTask, Jobs, make_gym_env
-from qe.work import LocalWork
+from qe.evaluation.tasks import EnvTask, Jobs, make_gym_env
+from qe.evaluation.work import LocalWork
 
 ANT = functools.partial(make_gym_env, env_id="qe/Ant-v0", info_keys=("fitness", "bc"))
 

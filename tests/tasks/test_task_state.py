@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from envs import PointEnv
-from qe.tasks import EnvTask, FunctionTask, Jobs, assemble
-from qe.work import LocalWork
+from qe.evaluation.tasks import EnvTask, FunctionTask, Jobs, assemble
+from qe.evaluation.work import LocalWork
 
 
 def point_task(prob=0.5):

@@ -1,0 +1,2 @@
+# F_i, the task's fitness.
+_target_: objectives.Fitness

@@ -1,0 +1,4 @@
+# Novelty (Conti et al. 2018): mean distance to the k nearest BCs of an archive of past policies.
+_target_: objectives.Novelty
+k: 10                     # nearest archive entries averaged
+archive_add: center       # each new policy's BC joins the archive when first measured (Conti et al.)

@@ -1,0 +1,3 @@
+# One objective, centered ranks over all P offspring jointly.
+_target_: qe.algorithm.rankers.ScalarRanker
+mode: centered_ranks

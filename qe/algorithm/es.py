@@ -1,0 +1,116 @@
+"""Mirrored Evolution Strategies (Salimans et al. 2017) as pure tensor code, shared by the strategies.
+
+θ_i = μ + σ s_i ε_i, s_i = ±1 (P/2 noise vectors and their negatives when mirrored);
+g = (1/(P σ)) Σ_i u_i s_i ε_i is the ascent direction; the optimizer (Adam) minimises −g.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from qe import checks
+from qe.evaluation.records import Evaluation
+from qe.seeding import INIT_STREAM, NOISE_STREAM, generator
+
+from .noise import NoiseTable
+
+MakeOptimizer = Callable[[list[Tensor]], torch.optim.Optimizer]
+InitParams = Callable[[torch.Generator], Tensor]
+
+
+@dataclass
+class Offspring:
+    """One generation's population, held as noise offsets and signs rather than P × D parameters.
+
+    The episodes of generation ``generation`` of run ``seed`` are seeded from those two numbers. The
+    evaluation runs ``center_episodes`` noiseless episodes of ``center`` in the offspring's stream, unless
+    the strategy measured the centre itself (``center_evaluation``, then ``center_episodes`` is 0).
+    """
+
+    center: Tensor
+    sigma: float
+    offsets: Tensor
+    signs: Tensor
+    noise_index: Tensor
+    noise: NoiseTable
+    seed: int
+    generation: int
+    center_episodes: int
+    center_evaluation: Evaluation | None = None
+    parent: int = 0  # which of the strategy's centres the offspring came from
+
+    @property
+    def size(self) -> int:
+        return int(self.signs.shape[0])
+
+    def params(self, index: Tensor | slice | None = None) -> Tensor:
+        """θ_i for the offspring in ``index`` (all if None), materialised on demand."""
+        if index is None:
+            index = slice(None)
+        eps = self.noise.get(self.offsets[self.noise_index[index]], self.center.shape[0])
+        return self.center + self.sigma * self.signs[index, None] * eps
+
+
+def sample(
+    center: Tensor,
+    noise: NoiseTable,
+    population: int,
+    sigma: float,
+    mirrored: bool,
+    seed: int,
+    generation: int,
+    center_episodes: int,
+) -> Offspring:
+    """The offspring of ``center`` for (seed, generation): noise offsets drawn on the noise stream."""
+    gen = generator(seed, generation, NOISE_STREAM)
+    n_noise = population // 2 if mirrored else population
+    offsets = noise.sample_offsets(n_noise, center.shape[0], gen)
+    if mirrored:
+        signs = torch.cat([torch.ones(n_noise), -torch.ones(n_noise)])
+        noise_index = torch.arange(population) % n_noise
+    else:
+        signs = torch.ones(n_noise)
+        noise_index = torch.arange(n_noise)
+    return Offspring(
+        center.detach().clone(), sigma, offsets, signs, noise_index, noise, seed, generation, center_episodes
+    )
+
+
+def gradient(offspring: Offspring, utilities: Tensor) -> Tensor:
+    """g = (1/(P σ)) Σ_i u_i s_i ε_i: mirrored pairs are folded into one weight per noise vector."""
+    if utilities.shape != (offspring.size,):
+        raise ValueError(f"expected {offspring.size} utilities, got shape {tuple(utilities.shape)}")
+    weights = torch.zeros(offspring.offsets.shape[0], dtype=torch.float64)
+    weights.index_add_(0, offspring.noise_index, utilities.double() * offspring.signs.double())
+    grad = offspring.noise.weighted_sum(offspring.offsets, weights, offspring.center.shape[0])
+    return (grad / (offspring.size * offspring.sigma)).to(offspring.center.dtype)
+
+
+def ascend(optimizer: torch.optim.Optimizer, center: Tensor, grad: Tensor) -> None:
+    """One optimizer step that ascends g (the optimizer minimises, so it is given −g)."""
+    optimizer.zero_grad(set_to_none=False)
+    center.grad = -grad
+    optimizer.step()
+
+
+def check_sampling(population: int, sigma: float, mirrored: bool, center_episodes: int, seed: int) -> None:
+    """The sampling settings every ES strategy takes, each checked in one line."""
+    checks.integer("population", population, low=2)
+    checks.real("sigma", sigma, low=0.0, strict=True)
+    checks.boolean("mirrored", mirrored)
+    checks.integer("center_episodes", center_episodes, low=1)
+    checks.integer("seed", seed)
+    if mirrored and population % 2:
+        raise ValueError(
+            f"population={population} is not allowed with mirrored sampling; it must be even "
+            "(or mirrored=false)"
+        )
+
+
+def initial_center(init_params: InitParams, seed: int, index: int) -> Tensor:
+    """Centre ``index``'s θ_0, drawn with (seed, index) on the init stream (centre 0: the run's θ_0)."""
+    return init_params(generator(seed, index, INIT_STREAM)).clone().requires_grad_(False)

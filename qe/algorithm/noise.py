@@ -1,0 +1,48 @@
+"""Reproducible Gaussian noise: a table every process rebuilds from one seed, sliced at offsets."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from qe import checks
+
+
+def check_table_size(size: int, dim: int) -> None:
+    """A table of ``size`` values must hold one ``dim``-long noise vector."""
+    if dim > size:
+        raise ValueError(f"noise table of size {size} is smaller than the {dim} parameters; raise noise.size")
+
+
+class NoiseTable:
+    """A float32 table of N(0, 1) values built from ``seed``; ε_j = table[offset_j : offset_j + D].
+
+    As in the E-ES / OpenAI ES code, only the offsets (small integers) need to agree across
+    processes: each rebuilds the same table (``size`` × 4 bytes) from the seed.
+    """
+
+    def __init__(self, size: int, seed: int) -> None:
+        self.size = checks.integer("size", size, low=1)
+        self.seed = checks.integer("seed", seed)
+        gen = torch.Generator().manual_seed(self.seed)
+        self.table = torch.randn(self.size, generator=gen, dtype=torch.float32)
+
+    def check_dim(self, dim: int) -> None:
+        check_table_size(self.size, dim)
+
+    def sample_offsets(self, count: int, dim: int, generator: torch.Generator) -> Tensor:
+        """``count`` random offsets at which a ``dim``-long slice fits in the table."""
+        self.check_dim(dim)
+        return torch.randint(0, self.size - dim + 1, (count,), generator=generator, dtype=torch.int64)
+
+    def get(self, offsets: Tensor, dim: int) -> Tensor:
+        """The noise vectors (len(offsets), dim) starting at ``offsets`` (a copy of those rows only)."""
+        return self.table.unfold(0, dim, 1)[offsets.reshape(-1)]
+
+    def weighted_sum(self, offsets: Tensor, weights: Tensor, dim: int) -> Tensor:
+        """Σ_j w_j ε_j over the noise vectors at ``offsets``, reading each slice in place (no copies)."""
+        out = torch.zeros(dim, dtype=torch.float32)
+        for o, w in zip(offsets.tolist(), weights.tolist(), strict=True):
+            if w:
+                out.add_(self.table[o : o + dim], alpha=w)
+        return out

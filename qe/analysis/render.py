@@ -1,0 +1,146 @@
+"""``python -m qe.analysis.render <run dir or checkpoint.pt>``: a GIF of the run's centre policy μ.
+
+Reads plain values from the run's ``.hydra/config.yaml`` (the env's gymnasium id, the policy's sizes,
+the observation clip) and builds nothing its config names (``qe.analysis.trust``): the env is made by its id, which
+must be registered (the project's ids, or one named by ``--trust``), the policy is this project's MLP, and
+observations are normalised with the checkpoint's statistics. Frames come from pybullet's software
+renderer (no display needed), walls included. Works for the gymnasium-id envs (the PyBullet robots,
+``env=gym``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium.envs.registration import load_env_creator
+from omegaconf import OmegaConf
+from PIL import Image
+
+import envs  # noqa: F401  (registers the gymnasium ids)
+from qe.algorithm.meta import best_center
+from qe.evaluation.obs_norm import ObsNormalizer
+from qe.evaluation.policy import MLPPolicy, one_blas_thread
+from qe.run.trainer import task_state
+from qe.analysis.trust import UntrustedConfig, plain
+
+
+def locate(path: Path) -> tuple[Path, Path]:
+    """(checkpoint, run directory) from either of them."""
+    path = Path(path)
+    ckpt = path / "checkpoint.pt" if path.is_dir() else path
+    if not ckpt.exists():
+        raise SystemExit(f"error: no checkpoint at {ckpt}")
+    return ckpt, ckpt.parent
+
+
+def env_id(cfg, trusted: tuple[str, ...] = ()) -> str:
+    """The run's gymnasium id, refused unless it is registered here or trusted: an id of the form
+    ``module:Name`` makes gymnasium import that module."""
+    value = OmegaConf.select(cfg, "env.id", default=None)
+    if value is None:
+        name = OmegaConf.select(cfg, "env.name", default="?")
+        raise SystemExit(f"error: env {name!r} has no gymnasium id to render (robot and gym envs do)")
+    if str(value) not in gym.registry and str(value) not in trusted:
+        raise UntrustedConfig(
+            f"env.id={value!r} is not a gymnasium id registered here, so it is not made from a run "
+            f"directory (an id naming a module imports it); if you trust it, pass --trust {value}"
+        )
+    creator = load_env_creator(gym.spec(str(value)).entry_point)
+    modes = getattr(creator, "metadata", {}).get("render_modes", [])
+    if "rgb_array" not in modes:
+        raise SystemExit(f"error: env {value!r} does not render images (its render modes: {modes})")
+    return str(value)
+
+
+def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int) -> tuple:
+    """The run's policy shape from the config's plain values, its centre loaded (as in training), and
+    the run's observation normaliser with the checkpoint's statistics."""
+    sizes = plain(OmegaConf.select(cfg, "env.task.policy", default={})) or {}
+    policy = MLPPolicy(obs_dim, act_dim, **{k: sizes[k] for k in ("hidden", "activation") if k in sizes})
+    center = best_center(state)
+    if center.numel() != policy.num_params:
+        raise SystemExit(
+            f"error: the checkpoint's centre has {center.numel()} parameters, but the config's policy "
+            f"({policy.sizes}) has {policy.num_params}"
+        )
+    bound = policy.bind(1)  # the centre, loaded once, computed as in training
+    bound.load(np.arange(1), center[None])
+    norm_cfg = plain(OmegaConf.select(cfg, "obs_norm", default={})) or {}
+    norm = ObsNormalizer(obs_dim, **{k: float(norm_cfg[k]) for k in ("clip", "min_var") if k in norm_cfg})
+    norm.load_state_dict(task_state(state)["obs_norm"])
+    return bound, norm
+
+
+def render_policy(
+    run: Path,
+    out: Path,
+    seed: int = 0,
+    frame_every: int = 10,
+    max_steps: int = 1000,
+    trusted: tuple[str, ...] = (),
+) -> dict:
+    ckpt_path, run_dir = locate(run)
+    cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
+    env = gym.make(env_id(cfg, trusted), render_mode="rgb_array")
+    state = torch.load(ckpt_path, weights_only=True)
+    policy, norm = centre_policy(cfg, state, env.observation_space.shape[0], env.action_space.shape[0])
+    mean, std = norm.frozen()
+    obs, info = env.reset(seed=seed)
+    frames = [env.render()]
+    with one_blas_thread():
+        for t in range(max_steps):
+            o = norm.normalize(torch.as_tensor(obs, dtype=torch.float32)[None], mean, std)
+            action = policy(o)[0].numpy().copy()
+            obs, _, terminated, truncated, info = env.step(action)
+            if (t + 1) % frame_every == 0:
+                frames.append(env.render())
+            if terminated or truncated:
+                break
+    frames.append(env.render())
+    env.close()
+    images = [Image.fromarray(np.asarray(f)) for f in frames]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    images[0].save(
+        out, save_all=True, append_images=images[1:], duration=int(1000 * 0.0165 * frame_every), loop=0
+    )
+    images[len(images) // 2].save(out.with_suffix(".png"))
+    return {
+        "gif": str(out),
+        "frame": str(out.with_suffix(".png")),
+        "steps": t + 1,
+        "fitness": float(info["fitness"]),
+        "frames": len(images),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m qe.analysis.render", description=__doc__)
+    parser.add_argument("run", type=Path, help="a run directory or its checkpoint.pt")
+    parser.add_argument("--out", type=Path, default=None, help="GIF path (default: <run dir>/policy.gif)")
+    parser.add_argument("--seed", type=int, default=0, help="episode seed")
+    parser.add_argument("--frame-every", type=int, default=10, help="env steps between frames")
+    parser.add_argument("--max-steps", type=int, default=1000)
+    parser.add_argument(
+        "--trust", action="append", default=[], metavar="ID", help="a gymnasium id of yours the run may name"
+    )
+    args = parser.parse_args(argv)
+    _, run_dir = locate(args.run)
+    out = args.out or run_dir / "policy.gif"
+    try:
+        result = render_policy(args.run, out, args.seed, args.frame_every, args.max_steps, tuple(args.trust))
+    except UntrustedConfig as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    print(
+        f"wrote {result['gif']} ({result['frames']} frames, {result['steps']} steps, "
+        f"fitness {result['fitness']:.3f}) and {result['frame']}"
+    )
+
+
+if __name__ == "__main__":
+    main()

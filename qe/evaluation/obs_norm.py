@@ -1,0 +1,55 @@
+"""Running observation statistics (OpenAI ES / E-ES): sum, sum of squares and count."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from qe import checks
+
+
+class ObsNormalizer:
+    """mean = sum / count, std = sqrt(max(sumsq / count − mean², min_var)); obs ↦ clip((o − mean) / std).
+
+    The counters start at (0, ε, ε) so the initial mean is 0 and std 1. Updates from generation g are
+    applied after g, so generation g normalises with statistics gathered through g − 1.
+    """
+
+    def __init__(self, dim: int, clip: float, min_var: float, eps: float = 1e-2) -> None:
+        self.dim = dim
+        self.clip = checks.real("clip", clip, low=0.0, strict=True)
+        self.min_var = checks.real("min_var", min_var, low=0.0, strict=True)
+        self.sum = torch.zeros(dim, dtype=torch.float64)
+        self.sumsq = torch.full((dim,), eps, dtype=torch.float64)
+        self.count = torch.tensor(eps, dtype=torch.float64)
+
+    @property
+    def mean(self) -> Tensor:
+        return self.sum / self.count
+
+    @property
+    def std(self) -> Tensor:
+        var = self.sumsq / self.count - self.mean**2
+        return torch.sqrt(torch.clamp(var, min=self.min_var))
+
+    def increment(self, obs_sum: Tensor, obs_sumsq: Tensor, count: float) -> None:
+        self.sum += obs_sum.double()
+        self.sumsq += obs_sumsq.double()
+        self.count += float(count)
+
+    def frozen(self) -> tuple[Tensor, Tensor]:
+        """(mean, std) as float32, fixed for one generation."""
+        return self.mean.float(), self.std.float()
+
+    def normalize(self, obs: Tensor, mean: Tensor, std: Tensor) -> Tensor:
+        return torch.clamp((obs - mean) / std, -self.clip, self.clip)
+
+    def state_dict(self) -> dict:
+        return {"sum": self.sum.clone(), "sumsq": self.sumsq.clone(), "count": self.count.clone()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.sum, self.sumsq, self.count = (
+            state["sum"].clone(),
+            state["sumsq"].clone(),
+            state["count"].clone(),
+        )

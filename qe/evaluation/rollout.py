@@ -1,0 +1,287 @@
+"""Episodes in a TorchRL env of K slots: obs → normalise → policy (K networks at once) → step.
+
+A slot whose episode ends takes the next job from the work source and is reset alone, so K policies keep
+stepping together until the work runs out. Each episode's final ``fitness``, ``bc`` (and any other
+per-episode entries the env reports, such as ``escaped``), its length, whether it is ``invalid`` (a
+non-finite observation ended it, or its fitness or BC is not finite) and, for recorded valid episodes,
+its observation sums are returned per job.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch import Tensor
+from torchrl.envs import EnvBase
+
+from qe import stopping
+
+from .policy import MLPPolicy, one_blas_thread
+from .records import EMPTY, EpisodeError, Evaluation, Jobs, SlotError
+
+RESULT_KEYS = ("fitness", "bc")
+
+
+def reset_slots(env: EnvBase, mask: Tensor, seeds: Tensor, current: TensorDict | None = None) -> TensorDict:
+    """Reset the slots in ``mask`` with their episode seeds; the output holds every slot's state.
+
+    Batched envs of this project read ``_reset`` and ``episode_seed``; an unbatched env (TorchRL's
+    ``GymEnv``, one slot) is reset with gymnasium's ``seed=``.
+    """
+    if env.batch_size == torch.Size([]):
+        return env.reset(seed=int(seeds.reshape(-1)[0]))
+    k = env.batch_size[0]
+    td = TensorDict(
+        {"_reset": mask.reshape(k, 1), "episode_seed": seeds.reshape(k)}, batch_size=env.batch_size
+    )
+    for key in ("done", "terminated", "truncated"):
+        td[key] = current[key].clone() if current is not None else torch.zeros(k, 1, dtype=torch.bool)
+    return env.reset(td)
+
+
+class DirectStep:
+    """``env.step`` without ``EnvBase.step``'s per-call work, as TorchRL's own ``SerialEnv`` and
+    ``TransformedEnv`` step their inner envs: ``env._step(td)`` returns the next state directly.
+
+    What ``EnvBase.step`` adds is skipped because the loop never uses it (a partial-step ``_step`` mask,
+    a preset ``next``, the shape assertion of a TensorDict it built with the env's batch size), except
+    ``_step_proc_data`` (reward reshaped to its spec, missing done keys filled, type checks): it runs on
+    the first step, and on every later one only if it changed that first output or the env runs type
+    checks. An env that overrides ``step`` itself is stepped through it.
+    """
+
+    def __init__(self, env: EnvBase) -> None:
+        self.env = env
+        self.complete: bool | None = None  # whether _step's own output needs no completion
+        self.keys = (*env.done_keys, *env.reward_keys)
+        self.own_step = type(env).step is not EnvBase.step
+
+    def __call__(self, td: TensorDictBase) -> TensorDictBase:
+        env = self.env
+        if self.own_step:
+            return env.step(td).get("next")
+        out = env._step(td)
+        if self.complete:
+            return out
+        if self.complete is False:
+            return env._step_proc_data(out)
+        before = [out.get(key, None) for key in self.keys]
+        out = env._step_proc_data(out)
+        same = all(b is not None and out.get(key) is b for key, b in zip(self.keys, before, strict=True))
+        self.complete = same and not env.run_type_checks
+        return out
+
+
+def stream_episodes(
+    env: EnvBase,
+    policy: MLPPolicy,
+    jobs: Jobs,
+    work,
+    obs_mean: Tensor,
+    obs_std: Tensor,
+    obs_clip: float,
+    max_steps: int,
+    extra_keys: Sequence[str] = (),
+    name: str = "env",
+) -> Evaluation:
+    """Run the jobs ``work`` hands out, K at a time, refilling slots as episodes end. ``name`` names the
+    env in the ``EpisodeError`` raised if it fails.
+
+    Beside the physics, a step is the K policies' forward and a few numpy calls (about 17 µs in all for
+    the Ant at K = 1 when the physics is stubbed out, ``README.md``): the per-slot bookkeeping is in
+    numpy and touched only when an episode ends, the normalised observations and the actions are
+    written into buffers made once (``BoundPolicy``'s), the env is stepped with ``DirectStep``, and an
+    env that offers it (``reuse_outputs``, as ``BatchedGymEnv``) hands back the same output TensorDict
+    every step, since the loop copies whatever it keeps.
+    """
+    k = 1 if env.batch_size == torch.Size([]) else env.batch_size[0]
+    keys = (*RESULT_KEYS, *extra_keys)
+    t = 0  # steps taken so far; a slot's episode has taken t - slot_start[slot]
+    slot_job = np.full(k, -1, dtype=np.int64)
+    slot_start = np.zeros(k, dtype=np.int64)
+    active = np.zeros(k, dtype=bool)
+    invalid = np.zeros(k, dtype=bool)  # the slot's episode met a non-finite observation
+    recording = np.zeros(k, dtype=bool)  # the slot's episode records its observations
+    n_active = n_recording = 0
+    job_records = jobs.record.numpy()
+    forward = policy.bind(k)
+    obs_sum = torch.zeros(k, policy.obs_dim, dtype=torch.float64)
+    obs_sumsq = torch.zeros_like(obs_sum)
+    out: dict[str, list[Tensor]] = {key: [] for key in (*keys, "index", "length", "invalid")}
+    rec: dict[str, list[Tensor]] = {key: [] for key in ("index", "sum", "sumsq", "count")}
+
+    def fill(free: np.ndarray) -> np.ndarray:
+        """Give the free slots new jobs; returns the slots that got one."""
+        nonlocal n_active, n_recording
+        new = work.take(len(free))
+        slots = free[: new.numel()]
+        slot_job[free], active[free], recording[free] = -1, False, False
+        if len(slots):
+            numbers, rows = new.numpy(), torch.from_numpy(slots)
+            slot_job[slots], active[slots], slot_start[slots] = numbers, True, t
+            invalid[slots], recording[slots] = False, job_records[numbers]
+            forward.load(slots, jobs.params(new))
+            obs_sum[rows] = 0.0
+            obs_sumsq[rows] = 0.0
+        n_active, n_recording = int(active.sum()), int(recording.sum())
+        return slots
+
+    def keep(finished: np.ndarray, steps: np.ndarray, state: TensorDictBase) -> None:
+        """Copy out the results of the episodes that ended in the ``finished`` slots."""
+        rows = torch.from_numpy(finished)
+        for key in keys:
+            value = state.get(key)
+            out[key].append(value.reshape(k, *value.shape[len(state.batch_size) :])[rows].clone())
+        fitness, bc = out["fitness"][-1], out["bc"][-1].reshape(len(finished), -1)
+        bad = ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(dim=1)
+        out["invalid"].append(torch.from_numpy(invalid[finished]) | bad)
+        out["index"].append(torch.from_numpy(slot_job[finished]))
+        out["length"].append(torch.from_numpy(steps[finished]))
+        recorded = finished[recording[finished] & ~invalid[finished]]
+        if len(recorded):
+            rows = torch.from_numpy(recorded)
+            rec["index"].append(torch.from_numpy(slot_job[recorded]))
+            rec["sum"].append(obs_sum[rows].clone())
+            rec["sumsq"].append(obs_sumsq[rows].clone())
+            rec["count"].append(torch.from_numpy(steps[recorded]).double())
+
+    def reset(slots: np.ndarray, current: TensorDict | None) -> TensorDict:
+        mask = torch.zeros(k, dtype=torch.bool)
+        mask[torch.from_numpy(slots)] = True
+        seeds = torch.zeros(k, dtype=torch.int64)
+        seeds[torch.from_numpy(slots)] = jobs.seeds[torch.from_numpy(slot_job[slots])]
+        state = reset_env(env, mask, seeds, current)
+        return _merge_reset(current, state, mask) if current is not None and k > 1 else state
+
+    reset_env = guarded(reset_slots, name, slot_job, jobs)
+    step_env = guarded(DirectStep(env), name, slot_job, jobs)
+    if not len(fill(np.arange(k))):
+        return EMPTY
+    reuse = getattr(env, "reuse_outputs", None)  # None: the env does not offer it; else its own setting
+    if reuse is not None:
+        env.reuse_outputs = True
+    seen: list = [None, None]  # the last state TensorDict read, and its (obs, obs as numpy, done) views
+
+    def read(state: TensorDictBase) -> tuple[Tensor, np.ndarray, np.ndarray]:
+        """The state's observations (K, obs_dim), them as numpy, and its done flags (K,) as numpy; an
+        env that reuses its output TensorDict hands back the same views, so they are made once."""
+        if state is not seen[0] or reuse is None:
+            obs = state.get("observation").reshape(k, -1)
+            seen[:] = state, (obs, obs.numpy(), state.get("done").reshape(k).numpy())
+        return seen[1]
+
+    with one_blas_thread():  # BoundPolicy: the same bits whatever the cores
+        try:
+            td = reset(np.flatnonzero(active), None)
+            obs, obs_np, _ = read(td)
+            dtype = torch.promote_types(obs.dtype, obs_mean.dtype)
+            into_policy = dtype == forward.actions.dtype  # normalise straight into the policy's input buffer
+            norm = None if into_policy else torch.empty(k, policy.obs_dim, dtype=dtype)
+            # (obs − mean) / std clipped, NaN → 0, in numpy ufuncs on views (lighter than torch's ops per
+            # step), in the promoted dtype as torch computes it: the same bits.
+            norm_np = forward.input if into_policy else norm.numpy()
+            mean_np, std_np = obs_mean.to(dtype).numpy(), obs_std.to(dtype).numpy()
+            # With finite statistics and std > 0, finite observations normalise to finite values, so the
+            # NaN test of the normalised ones runs only where the observations were not seen to be finite.
+            stats_ok = bool(np.isfinite(mean_np).all() and np.isfinite(std_np).all() and (std_np > 0).all())
+            finite_obs = False  # the observations are known to be finite
+            action, action_key = forward.actions.view(*env.batch_size, -1), env.action_key
+            deadline = t + max_steps
+            armed = None  # the state TensorDict that already holds the action buffer
+            while n_active:
+                stopping.check()
+                if n_recording:
+                    rows = torch.from_numpy(recording)
+                    o = obs[rows].double()
+                    obs_sum[rows] += o
+                    obs_sumsq[rows] += o * o
+                np.subtract(obs_np, mean_np, out=norm_np)
+                np.divide(norm_np, std_np, out=norm_np)
+                np.minimum(norm_np, obs_clip, out=norm_np)
+                np.maximum(norm_np, -obs_clip, out=norm_np)
+                if not (finite_obs and stats_ok) and not math.isfinite(norm_np.sum()):
+                    norm_np[np.isnan(norm_np)] = 0.0
+                if into_policy:
+                    forward.step()
+                else:
+                    forward(norm)
+                if td is not armed:
+                    if td.get(action_key, None) is not action:
+                        td.set(action_key, action)
+                    armed = td
+                nxt = td = step_env(td)
+                t += 1
+                obs, obs_np, done_np = read(nxt)
+                finite_obs = math.isfinite(obs_np.sum())
+                if t < deadline and finite_obs:
+                    if not (done_np.any() if n_active == k else (done_np & active).any()):
+                        continue
+                done = done_np & active
+                finite = np.isfinite(obs_np).all(axis=1)
+                steps = t - slot_start
+                broken = active & ~finite
+                invalid[broken] = True
+                done |= broken | (active & (steps >= max_steps))
+                if not done.any():
+                    continue
+                finished = np.flatnonzero(done)
+                keep(finished, steps, nxt)
+                refilled = fill(finished)
+                if not n_active:
+                    break
+                deadline = int(slot_start[active].min()) + max_steps
+                if len(refilled):
+                    td = reset(refilled, nxt)
+                    obs, obs_np, _ = read(td)
+                    finite_obs = False
+        finally:
+            if reuse is not None:
+                env.reuse_outputs = reuse
+    lengths = torch.cat(out["length"])
+    no_obs = torch.zeros(0, policy.obs_dim, dtype=torch.float64)
+    return Evaluation(
+        indices=torch.cat(out["index"]),
+        fitness=torch.cat(out["fitness"]).double(),
+        bc=torch.cat(out["bc"]).double(),
+        extras={
+            **{key: torch.cat(out[key]) for key in extra_keys},
+            "episode_length": lengths,
+            "invalid": torch.cat(out["invalid"]),
+        },
+        steps=int(lengths.sum()),
+        obs_index=_cat(rec["index"], torch.zeros(0, dtype=torch.int64)),
+        obs_sum=_cat(rec["sum"], no_obs),
+        obs_sumsq=_cat(rec["sumsq"], no_obs),
+        obs_count=_cat(rec["count"], torch.zeros(0, dtype=torch.float64)),
+    )
+
+
+def guarded(fn, name: str, slot_job: Tensor, jobs: Jobs):
+    """``fn`` with an env failure re-raised as an ``EpisodeError`` naming the env, job and episode seed
+    (the slot comes from a batched env's ``SlotError``; an unbatched env has one slot)."""
+
+    def call(*args):
+        try:
+            return fn(*args)
+        except Exception as err:
+            slot = err.slot if isinstance(err, SlotError) else 0
+            cause = err.cause if isinstance(err, SlotError) else err
+            job = int(slot_job[slot])
+            raise EpisodeError(name, job, int(jobs.seeds[job]) if job >= 0 else None, cause) from err
+
+    return call
+
+
+def _cat(parts: list[Tensor], empty: Tensor) -> Tensor:
+    return torch.cat(parts) if parts else empty
+
+
+def _merge_reset(nxt: TensorDict, reset: TensorDict, mask: Tensor) -> TensorDict:
+    """Observations after a partial reset: the reset slots' new state, the others' stepped state."""
+    merged = nxt.clone(False)
+    merged["observation"] = torch.where(mask[:, None], reset["observation"], nxt["observation"])
+    return merged

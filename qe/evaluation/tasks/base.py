@@ -1,0 +1,53 @@
+"""The Task interface: jobs (parameter vectors with their episode seeds) in, evaluations out."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import torch
+from torch import Tensor
+
+from qe.evaluation.records import Evaluation, Jobs
+from qe.parts import Part
+
+
+class Task(Part, ABC):
+    """A problem the ES optimises: how many parameters, where to start, how to evaluate jobs.
+
+    A task that keeps state across generations (an env task's observation statistics) owns it: it says
+    which episodes record what it needs (``record_mask``), folds a generation's evaluations in
+    (``update``, after the generation, on every rank alike) and saves it (``state_dict``).
+    """
+
+    #: Observation size when the task normalises observations (an env task), else None.
+    obs_dim: int | None = None
+    #: The most env steps one episode takes (None: the task has no env steps, as a function task).
+    episode_steps: int | None = None
+    #: Env steps per second this process measured at start-up, if it did (``qe.run.budget``).
+    steps_per_s: float | None = None
+
+    @property
+    @abstractmethod
+    def num_params(self) -> int: ...
+
+    @abstractmethod
+    def init_params(self, generator: torch.Generator) -> Tensor:
+        """θ0, the initial centre μ."""
+
+    @abstractmethod
+    def evaluate(self, jobs: Jobs, work) -> Evaluation:
+        """Evaluate the jobs that ``work.take`` hands this process (the task's state frozen meanwhile)."""
+
+    def record_mask(self, seed: int, generation: int, population: int) -> Tensor:
+        """Which offspring's episodes record observations this generation (default: none)."""
+        return torch.zeros(population, dtype=torch.bool)
+
+    def geometry(self) -> dict | None:
+        """What the task draws on its BC plots, as plain data, or None: ``{"boxes": [[x_lo, x_hi, y_lo,
+        y_hi], ...]}`` (a trap's walls seen from above). Kept in the run directory, so a figure of a
+        finished run draws it without building the task."""
+        return None
+
+    def memory_bytes(self) -> int:
+        """About how many bytes the task's evaluation holds in one process (``qe.run.budget``)."""
+        return 0

@@ -1,0 +1,193 @@
+"""Environment tasks: each job is an MLP policy, run for one episode in a TorchRL env of K slots."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+
+import torch
+from torch import Tensor
+from torchrl.envs import EnvBase
+
+from qe import checks
+from qe.evaluation.obs_norm import ObsNormalizer
+from qe.evaluation.policy import MLPPolicy
+from qe.evaluation.records import Evaluation, Jobs
+from qe.evaluation.rollout import stream_episodes
+from qe.evaluation.work import LocalWork
+from qe.parts import Generation
+from qe.seeding import RECORD_STREAM, generator
+
+from .base import Task
+
+log = logging.getLogger("qe")
+
+
+class EnvTask(Task):
+    """Jobs → MLP policies → episodes in ``make_env(batch_size)``, a TorchRL env of that many slots.
+
+    ``make_env(n)`` returns a TorchRL env with batch size [n] whose slots can be reset alone (the envs of
+    this project), or an unbatched env for ``batch_size=1`` (TorchRL's ``GymEnv``). The slot count K
+    changes the speed only: every slot's episode is the same whatever K and the work split.
+    ``batch_size="auto"`` picks K from ``auto_sizes`` by timing each on this process's core
+    (``calibrate_slots``, within ``calibration_tolerance``); the rates are in ``calibration``.
+
+    The task owns the running observation statistics (``obs_norm``: ``clip``, ``min_var``): each episode
+    records its observations with probability ``obs_record_prob``, and generation g normalises with the
+    statistics of generations before g.
+    """
+
+    def __init__(
+        self,
+        make_env: Callable[[int], EnvBase],
+        policy: dict,
+        max_steps: int,
+        batch_size: int | str,
+        obs_record_prob: float,
+        extra_keys: Sequence[str],
+        obs_norm: dict,
+        auto_sizes: Sequence[int] | None = None,
+        calibration_steps: int | None = None,
+        calibration_tolerance: float | None = None,
+        calibration_rounds: int | None = None,
+    ) -> None:
+        auto = batch_size == "auto"
+        if not auto and not (checks.is_integer(batch_size) and batch_size >= 1):
+            raise checks.refuse("batch_size", batch_size, "an integer >= 1 or auto")
+        self.max_steps = checks.integer("max_steps", max_steps, low=1)
+        if not 0.0 <= checks.real("obs_record_prob", obs_record_prob) <= 1.0:
+            raise checks.refuse("obs_record_prob", obs_record_prob, "a number in [0, 1]")
+        self.make_env = make_env
+        self.batch_size = 1 if auto else batch_size
+        self.obs_record_prob = float(obs_record_prob)
+        self.extra_keys = tuple(extra_keys)
+        self._env: EnvBase | None = None
+        probe = self.env
+        obs_dim = probe.observation_spec["observation"].shape[-1]
+        act_dim = probe.action_spec.shape[-1]
+        self.policy = checks.nested("policy", MLPPolicy, obs_dim, act_dim, **policy)
+        self.obs_dim = obs_dim
+        self.obs_norm = checks.nested("obs_norm", ObsNormalizer, obs_dim, **obs_norm)
+        self._geometry = getattr(probe, "geometry", None)
+        self.name = f"env {getattr(make_env, 'keywords', {}).get('env_id') or type(probe).__name__}"
+        self.calibration: dict[int, float] | None = None  # env steps/s per slot count, if "auto"
+        if auto:
+            self.calibrate(auto_sizes, calibration_steps, calibration_tolerance, calibration_rounds)
+
+    def calibrate(self, sizes, steps, tolerance, rounds) -> None:
+        """``batch_size: auto``: the slot count of ``sizes`` fastest on this core (``calibrate_slots``)."""
+        if not (sizes and all(checks.is_integer(k) and k >= 1 for k in sizes)):
+            raise checks.refuse("auto_sizes", sizes, "a list of integers >= 1 (batch_size auto)")
+        checks.integer("calibration_steps", steps, low=1)
+        checks.integer("calibration_rounds", rounds, low=1)
+        if not 0.0 <= checks.real("calibration_tolerance", tolerance) < 1.0:
+            raise checks.refuse("calibration_tolerance", tolerance, "a number in [0, 1)")
+        self.batch_size, self.calibration, self._env = calibrate_slots(
+            self, list(sizes), steps, tolerance, rounds
+        )
+        rates = ", ".join(f"K={k} {rate:,.0f}" for k, rate in self.calibration.items())
+        log.info(f"{self.name}: batch_size auto chose {self.batch_size} slots (env steps/s: {rates})")
+
+    @property
+    def env(self) -> EnvBase:
+        if self._env is None:
+            self._env = self.make_env(self.batch_size)
+        return self._env
+
+    @property
+    def num_params(self) -> int:
+        return self.policy.num_params
+
+    @property
+    def episode_steps(self) -> int:
+        return self.max_steps
+
+    @property
+    def steps_per_s(self) -> float | None:
+        return max(self.calibration.values()) if self.calibration else None
+
+    def geometry(self) -> dict | None:
+        return self._geometry
+
+    def memory_bytes(self) -> int:
+        """The K slots' policies (weights, and the parameter rows that load them: twice more) and
+        observation sums."""
+        p = self.policy
+        return self.batch_size * (3 * p.num_params * 4 + 2 * p.obs_dim * 8)
+
+    def init_params(self, generator: torch.Generator) -> Tensor:
+        return self.policy.init_params(generator)
+
+    def record_mask(self, seed: int, generation: int, population: int) -> Tensor:
+        draws = torch.rand(population, generator=generator(seed, generation, RECORD_STREAM))
+        return draws < self.obs_record_prob
+
+    def update(self, gen: Generation) -> None:
+        """Add the recorded episodes' observation sums (in offspring order, so any split sums alike)."""
+        totals = gen.evaluation.obs_totals()
+        if totals is not None:
+            self.obs_norm.increment(*totals)
+
+    def state_dict(self) -> dict:
+        return {"obs_norm": self.obs_norm.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.obs_norm.load_state_dict(state["obs_norm"])
+
+    def evaluate(self, jobs: Jobs, work) -> Evaluation:
+        obs_norm = self.obs_norm
+        mean, std = obs_norm.frozen()
+        return stream_episodes(
+            self.env,
+            self.policy,
+            jobs,
+            work,
+            mean,
+            std,
+            obs_norm.clip,
+            self.max_steps,
+            self.extra_keys,
+            self.name,
+        )
+
+
+def calibrate_slots(
+    task: EnvTask, sizes: Sequence[int], steps: int, tolerance: float = 0.05, rounds: int = 4
+) -> tuple:
+    """(K, rates, env): the smallest slot count of ``sizes`` whose env-steps/s rate on this core is within
+    ``tolerance`` of the fastest's (timing noise on a shared machine is about that large, and fewer
+    slots interleave fewer worlds and hold less memory), the best of ``rounds`` rates for each size,
+    and the env of K slots.
+
+    Each round times every size in turn on the same work, starting one size later than the round before
+    (a slow minute of a shared machine then falls on different sizes): about ``steps`` env steps of
+    policies near the task's initial one (offsets of 0.02), in episodes of at most 150 steps that end as
+    the env ends them, so resets count as in training. Many short rounds and the best of each size's
+    resist noise better than few long ones (noise only slows a round). Timing noise can only pick a
+    slower K, never change a result: episodes do not depend on K.
+    """
+    cap = min(task.max_steps, 150)
+    counts = {k: k * max(1, round(steps / (k * cap))) for k in sizes}
+    theta = task.init_params(torch.Generator().manual_seed(0))
+    draws = torch.randn(max(counts.values()), theta.numel(), generator=torch.Generator().manual_seed(1))
+    offspring = theta + 0.02 * draws
+    mean, std = task.obs_norm.frozen()
+    rates: dict[int, float] = {}
+    for round_ in range(rounds):
+        for k in (*sizes[round_ % len(sizes) :], *sizes[: round_ % len(sizes)]):
+            env = task.make_env(k)  # one size's worlds alive at a time, so the peak memory is the largest's
+            n = counts[k]
+            jobs = Jobs(n, offspring.__getitem__, torch.arange(n), torch.zeros(n, dtype=torch.bool))
+            try:
+                start = time.perf_counter()
+                ev = stream_episodes(env, task.policy, jobs, LocalWork(n), mean, std, task.obs_norm.clip, cap)
+                rates[k] = max(rates.get(k, 0.0), ev.steps / (time.perf_counter() - start))
+            finally:
+                env.close()
+    fastest = max(rates.values())
+    best = min(k for k in sizes if rates[k] >= (1.0 - tolerance) * fastest)
+    if best == task.batch_size:
+        return best, {k: rates[k] for k in sizes}, task.env
+    task.env.close()
+    return best, {k: rates[k] for k in sizes}, task.make_env(best)

@@ -1,0 +1,186 @@
+"""Gymnasium environments as TorchRL envs: K copies stepped behind one TensorDict, or TorchRL's GymEnv.
+
+``make_gym_env`` (the trainer's default for the robots) is a TorchRL ``EnvBase`` of this project over K
+gymnasium envs: one TensorDict per step for all K, slots reset alone with their own seeds, finished slots
+left alone. ``make_torchrl_gym_env`` is TorchRL's own ``GymEnv`` wrapper, one episode at a time.
+Both read the episode's ``fitness``, ``bc`` (and other ``info_keys``) from the env's ``info``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase, GymEnv
+from torchrl.envs.gym_like import default_info_dict_reader
+
+import envs  # noqa: F401  (registers the qe/* gymnasium ids)
+from qe.evaluation.records import SlotError
+
+
+def _probe(env_id: str, info_keys: Sequence[str], kwargs: dict) -> tuple[dict, object]:
+    probe = gym.make(env_id, **kwargs)
+    _, info = probe.reset(seed=0)
+    geometry = getattr(probe.unwrapped, "geometry", None)
+    probe.close()
+    missing = [k for k in info_keys if k not in info]
+    if missing:
+        raise ValueError(f"env {env_id!r} does not report {missing} in its info (it reports {sorted(info)})")
+    return {k: np.asarray(info[k]) for k in info_keys}, geometry
+
+
+def _spec(value: np.ndarray, batch: tuple[int, ...]):
+    if value.dtype == np.bool_:
+        return Categorical(2, shape=(*batch, *value.shape), dtype=torch.bool)
+    return Unbounded(shape=(*batch, *value.shape), dtype=torch.float32)
+
+
+class BatchedGymEnv(EnvBase):
+    """``num_envs`` gymnasium envs as one TorchRL env of batch size [num_envs].
+
+    ``reset`` resets the slots in ``_reset`` (all if absent), each with its ``episode_seed``; ``step``
+    steps the slots whose episode is still running and leaves finished ones as they ended.
+
+    With ``reuse_outputs`` set (the rollout loop sets it while it runs), ``_step`` returns one
+    TensorDict made once whose entries are views of the env's own numpy buffers, overwritten by the
+    next step: no TensorDict and no copies per step. Off (the default), every step returns new tensors,
+    as TorchRL callers expect. The env checker runs on the probe copy; the K working copies skip it.
+    """
+
+    reuse_outputs: bool = False
+
+    def __init__(
+        self, num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
+    ) -> None:
+        super().__init__(batch_size=torch.Size([num_envs]))
+        example, self.geometry = _probe(env_id, info_keys, kwargs)
+        self.envs = [gym.make(env_id, **{**kwargs, "disable_env_checker": True}) for _ in range(num_envs)]
+        self.info_keys = tuple(info_keys)
+        n, space = num_envs, self.envs[0].observation_space
+        obs = Composite(observation=Unbounded(shape=(n, *space.shape)), shape=(n,))
+        for key, value in example.items():
+            obs[key] = _spec(value, (n,))
+        self.observation_spec = obs
+        act = self.envs[0].action_space
+        self.action_spec = Bounded(
+            low=torch.as_tensor(act.low).expand(n, *act.shape),
+            high=torch.as_tensor(act.high).expand(n, *act.shape),
+        )
+        self.reward_spec = Unbounded(shape=(n, 1))
+        flag = Categorical(2, shape=(n, 1), dtype=torch.bool)
+        self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=(n,))
+        self._obs = np.zeros((n, *space.shape), np.float32)
+        self._info = {k: np.zeros((n, *v.shape), v.dtype) for k, v in example.items()}
+        self._reward = np.zeros(n, np.float32)
+        self._terminated = np.zeros(n, bool)
+        self._truncated = np.ones(n, bool)  # a slot is idle (never stepped) until it is reset
+        self._done = np.ones(n, bool)
+        self._running: list[int] = []  # the slots whose episode goes on: not done
+        self._action, self._action_np = None, None  # the last action tensor and its numpy view
+        views = {
+            "observation": self._obs,
+            "reward": self._reward[:, None],
+            "done": self._done[:, None],
+            "terminated": self._terminated[:, None],
+            "truncated": self._truncated[:, None],
+            **self._info,
+        }
+        self._outputs = TensorDict._new_unsafe(
+            {key: torch.from_numpy(value) for key, value in views.items()}, batch_size=self.batch_size
+        )
+
+    def _record(self, i: int, obs, info: dict) -> None:
+        self._obs[i] = obs
+        for key in self.info_keys:
+            self._info[key][i] = info[key]
+
+    def _update_done(self) -> None:
+        np.logical_or(self._terminated, self._truncated, out=self._done)
+        self._running = np.flatnonzero(~self._done).tolist()
+
+    def _state(self, reward: bool) -> TensorDict:
+        out = {
+            "observation": torch.from_numpy(self._obs.copy()),
+            "done": torch.from_numpy(self._done.copy())[:, None],
+            "terminated": torch.from_numpy(self._terminated.copy())[:, None],
+            "truncated": torch.from_numpy(self._truncated.copy())[:, None],
+        }
+        for key, value in self._info.items():
+            out[key] = torch.from_numpy(value.copy())
+        if reward:
+            out["reward"] = torch.from_numpy(self._reward.copy())[:, None]
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        n = self.batch_size[0]
+        mask = np.ones(n, bool)
+        seeds = [None] * n
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict["_reset"].reshape(n).numpy()
+        if tensordict is not None and "episode_seed" in tensordict.keys():
+            seeds = tensordict["episode_seed"].reshape(n).tolist()
+        for i in np.flatnonzero(mask):
+            try:
+                obs, info = self.envs[i].reset(seed=seeds[i])
+            except Exception as err:
+                raise SlotError(int(i), err) from err
+            self._record(i, obs, info)
+            self._terminated[i] = self._truncated[i] = False
+            self._reward[i] = 0.0
+        self._update_done()
+        return self._state(reward=False)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action")
+        if action is not self._action:
+            self._action, self._action_np = action, action.numpy()
+        actions, ended = self._action_np, False
+        for i in self._running:
+            try:
+                obs, reward, terminated, truncated, info = self.envs[i].step(actions[i])
+            except Exception as err:
+                raise SlotError(int(i), err) from err
+            self._record(i, obs, info)
+            self._reward[i] = reward
+            if terminated or truncated:
+                self._terminated[i], self._truncated[i], ended = terminated, truncated, True
+        if ended:
+            self._update_done()
+        return self._outputs if self.reuse_outputs else self._state(reward=True)
+
+    def _set_seed(self, seed: int | None) -> None:
+        for i, env in enumerate(self.envs):
+            env.reset(seed=None if seed is None else seed + i)
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        for env in self.envs:
+            env.close()
+        super().close(raise_if_closed=raise_if_closed)
+
+
+def make_gym_env(
+    num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
+) -> BatchedGymEnv:
+    """``num_envs`` copies of a gymnasium env behind one TorchRL env (see ``BatchedGymEnv``)."""
+    return BatchedGymEnv(num_envs, env_id, info_keys, **kwargs)
+
+
+def make_torchrl_gym_env(
+    num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
+) -> GymEnv:
+    """TorchRL's ``GymEnv`` for ``env_id``, one episode at a time (``num_envs`` must be 1)."""
+    if num_envs != 1:
+        raise ValueError(
+            f"TorchRL's GymEnv runs one env at a time; set the task's batch_size to 1, not {num_envs}"
+        )
+    example, geometry = _probe(env_id, info_keys, kwargs)
+    env = GymEnv(env_id, **kwargs)
+    env.set_info_dict_reader(
+        default_info_dict_reader(list(info_keys), spec={k: _spec(v, ()) for k, v in example.items()})
+    )
+    env.geometry = geometry
+    return env

@@ -1,7 +1,0 @@
-"""Experiment trackers: ``LocalLogger`` (the run directory only) and ``WandbLogger`` (Weights & Biases)."""
-
-from .base import GuardedLogger, Logger, LoggerError
-from .local import LocalLogger
-from .wandb_logger import WandbLogger
-
-__all__ = ["GuardedLogger", "LocalLogger", "Logger", "LoggerError", "WandbLogger"]

@@ -1,0 +1,117 @@
+"""From a composed Hydra config to the parts of a run, each checking its own values as it is made.
+
+Every value of the config reaches a constructor that checks it (``qe.checks``): the strategy takes the
+sampling settings, the task its env and policy, the trainer its loop, ``Launch`` and ``Outputs`` the rest;
+a failure is one line naming the key the user set (``qe.run.config.named``). The cheap checks come first,
+and the noise table, the largest allocation, is built only once the run is known to fit in memory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from qe import checks
+from qe.algorithm.noise import check_table_size
+from qe.algorithm.selection import Selection
+from qe.algorithm.strategy import Strategy
+from qe.evaluation.tasks import Task
+
+from . import budget
+from .config import ConfigError, build_node, check_top_level, locate
+from .loggers import GuardedLogger, Logger
+from .settings import Launch, Method, Outputs
+from .trainer import check_loop
+
+
+@dataclass
+class RunParts:
+    strategy: Strategy
+    task: Task
+    selection: Selection
+    logger: GuardedLogger
+    launch: Launch
+    output: Outputs
+    method: Method
+
+
+def plain(cfg: DictConfig, path: str, cls):
+    """A settings dataclass from the plain node at ``path`` (or the top-level keys it names)."""
+    node = OmegaConf.select(cfg, path) if path else cfg
+    try:
+        return checks.nested(path, cls, **OmegaConf.to_container(node, resolve=True))
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+
+
+def settings(cfg: DictConfig) -> tuple[Launch, Outputs, Method]:
+    """The run's own settings, checked before anything is built."""
+    check_top_level(cfg)
+    keys = ("workers", "worker_timeout_s", "resume", "portable")
+    try:
+        launch = Launch(**{k: cfg[k] for k in keys})
+        check_loop(cfg.generations, cfg.output.population_every, cfg.progress)
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    return launch, plain(cfg, "output", Outputs), plain(cfg, "objective", Method)
+
+
+def build(cfg: DictConfig, processes: int = 1) -> RunParts:
+    """The parts of the run described by ``cfg``, refusing one whose ``processes`` on this machine would
+    not fit in its memory (``qe.run.budget``)."""
+    launch, output, method = settings(cfg)
+    objectives = {
+        name: build_node(cfg, f"objective.objectives.{name}") for name in cfg.objective.objectives
+    }
+    ranker = build_node(cfg, "objective.ranker")
+    try:
+        selection = Selection(objectives, ranker)
+    except ValueError as err:
+        raise ConfigError(f"objective: {err}") from err
+    task = build_node(cfg, "env.task")
+    if not isinstance(task, Task):
+        raise ConfigError(f"env.task is a {type(task).__name__}, not a qe.evaluation.tasks.Task")
+    noise_size = cfg.noise.size
+    if checks.is_integer(noise_size):
+        try:
+            check_table_size(noise_size, task.num_params)
+        except ValueError as err:
+            raise ConfigError(f"noise.size={noise_size}: {err}") from err
+        agents = OmegaConf.select(cfg, "strategy.agents", default=1)
+        population = cfg.population if checks.is_integer(cfg.population) else 0
+        try:  # before the noise table is built: it may be the part that does not fit
+            budget.check_generation(task, population, task.num_params, agents, noise_size, processes)
+        except ValueError as err:
+            raise ConfigError(str(err)) from err
+    strategy = build_strategy(cfg, objectives, task)
+    logger = build_node(cfg, "logger")
+    if not isinstance(logger, Logger):
+        raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.run.loggers.Logger")
+    return RunParts(strategy, task, selection, GuardedLogger(logger), launch, output, method)
+
+
+def build_strategy(cfg: DictConfig, objectives: dict, task: Task) -> Strategy:
+    """The strategy, given what no config holds: the noise table, the optimizer factory, the task's
+    initial parameters, and the objectives its ``objective_arguments`` name."""
+    noise = build_node(cfg, "noise")
+    optimizer = build_node(cfg, "optimizer")
+    try:
+        optimizer([torch.zeros(1, requires_grad=True)])  # its hyperparameters, checked before any work
+    except (ValueError, TypeError) as err:
+        raise ConfigError(f"optimizer: {err}") from err
+    cls = locate(cfg, "strategy")
+    runtime = {"noise": noise, "optimizer": optimizer, "init_params": task.init_params}
+    for name in getattr(cls, "objective_arguments", ()):
+        chosen = cfg.strategy.get(name)
+        if chosen not in objectives:
+            raise ConfigError(
+                f"strategy.{name}={chosen!r} is not allowed; it must name one of the method's objectives "
+                f"{list(objectives)}"
+            )
+        runtime[name] = objectives[chosen]
+    strategy = build_node(cfg, "strategy", **runtime)
+    if not isinstance(strategy, Strategy):
+        raise ConfigError(f"strategy is a {type(strategy).__name__}, not a qe.algorithm.strategy.Strategy")
+    return strategy

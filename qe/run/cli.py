@@ -1,0 +1,152 @@
+"""``python train.py`` / ``qe-train``: a Hydra app that composes a run and trains it (``qe.run.launch``),
+putting every refusal and fault in one line: exit 2 for a config that cannot run (nothing is changed), 1
+for a fault during the run and 128 + n for a stop signal, each with the command that continues the run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import shlex
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import InstantiationException
+from hydra.types import RunMode
+from omegaconf import DictConfig, OmegaConf
+
+from qe import stopping
+
+from . import portable
+from .config import ConfigError, check_group_choices
+from .evaluator import EvaluationError
+from .launch import train
+from .loggers import LoggerError
+from .outputs import OutputError, RunOutputs, atomic_write
+
+
+def jobs_at_once(n_jobs: int | None, cores: int) -> int:
+    """joblib's ``n_jobs`` as a count: None → 1, n > 0 → n, n < 0 → cores + 1 + n (−1: every core)."""
+    if n_jobs is None:
+        return 1
+    n = int(n_jobs)
+    return n if n > 0 else max(1, cores + 1 + n)
+
+
+def concurrent_jobs() -> int:
+    """How many jobs of this Hydra sweep run at once on this machine: the joblib launcher's ``n_jobs``;
+    1 for a single run and for launchers that give each job its own allocation."""
+    hydra_cfg = HydraConfig.get()
+    n_jobs = hydra_cfg.launcher.get("n_jobs") if hydra_cfg.mode == RunMode.MULTIRUN else None
+    return jobs_at_once(n_jobs, os.cpu_count() or 1)
+
+
+@hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")
+def _app(cfg: DictConfig) -> None:
+    run_dir = HydraConfig.get().runtime.output_dir
+    try:
+        train(cfg, run_dir, concurrent_jobs(), accepted=lambda: save_run_config(cfg, run_dir))
+    except (ConfigError, InstantiationException) as err:
+        cause = err.__cause__ if isinstance(err, InstantiationException) and err.__cause__ else err
+        print(f"error: {cause}", file=sys.stderr)
+        sys.exit(2)
+    except stopping.StopRequested as stop:
+        print(f"{stop}; {checkpoint_note(run_dir)}", file=sys.stderr)
+        sys.exit(stop.exit_code)
+    except (EvaluationError, LoggerError, OutputError) as err:
+        print(f"error: {err}; {checkpoint_note(run_dir)}", file=sys.stderr)
+        sys.exit(1)
+    except MemoryError as err:  # beyond qe.run.budget's estimate
+        what = str(err).splitlines()[0] if str(err) else "an allocation failed"
+        print(f"error: out of memory ({what}): lower population, the policy's size or env.task.batch_size; "
+              f"{checkpoint_note(run_dir)}", file=sys.stderr)  # fmt: skip
+        sys.exit(1)
+
+
+def save_run_config(cfg: DictConfig, run_dir: str) -> None:
+    """``.hydra/config.yaml``, ``hydra.yaml`` and ``overrides.yaml``, as Hydra writes them, once the run is
+    accepted (the config sets ``hydra.output_subdir: null``, so Hydra writes none of them before the app
+    runs and a refused command leaves the run directory as it was)."""
+    hydra_cfg = HydraConfig.get()
+    out = Path(run_dir) / ".hydra"
+    out.mkdir(parents=True, exist_ok=True)
+    files = {
+        "config.yaml": cfg,
+        "hydra.yaml": OmegaConf.create({"hydra": hydra_cfg}),
+        "overrides.yaml": OmegaConf.create(list(hydra_cfg.overrides.task)),
+    }
+    for name, node in files.items():
+        atomic_write(out / name, lambda p, node=node: OmegaConf.save(node, p))
+
+
+def checkpoint_note(run_dir: str) -> str:
+    """Where the run stands and the command that continues it."""
+    state = RunOutputs(run_dir).load_checkpoint()
+    done = state["generation"] if state else 0
+    overrides = [
+        o for o in HydraConfig.get().overrides.task if not o.startswith(("resume=", "hydra.run.dir="))
+    ]
+    words = ["python", "train.py", *overrides, f"hydra.run.dir={hydra_quoted(run_dir)}", "resume=true"]
+    command = " ".join(shlex.quote(w) for w in words)
+    return f"the checkpoint in {run_dir} holds {done} completed generations; continue with: {command}"
+
+
+def hydra_quoted(value: str) -> str:
+    """``value`` as a Hydra override's value: as it is where Hydra reads it so, else quoted (a comma
+    would make a sweep, a quote or ``=`` would not parse)."""
+    if re.fullmatch(r"[\w./~+@:% -]*", value):
+        return value
+    inner = re.sub(r"(\\*)'", lambda m: m.group(1) * 2 + "\\'", value)  # Hydra: \ before ' is doubled
+    return "'" + re.sub(r"(\\+)$", lambda m: m.group(1) * 2, inner) + "'"
+
+
+INFO_FLAGS = {
+    "--help",
+    "-h",
+    "--hydra-help",
+    "--cfg",
+    "-c",
+    "--info",
+    "-i",
+    "--version",
+    "--shell-completion",
+}
+
+
+def check_output_dirs(overrides: list[str]) -> None:
+    """The directory a run or sweep writes to (``hydra.run.dir`` / ``hydra.sweep.dir`` as given, else the
+    working directory that holds the default ``outputs/`` and ``multirun/``) can be created and written:
+    a ``ConfigError`` naming it otherwise, before Hydra creates anything there."""
+    if set(overrides) & INFO_FLAGS:
+        return
+    given = {}
+    for arg in overrides:
+        key, sep, value = arg.partition("=")
+        if sep and key in ("hydra.run.dir", "hydra.sweep.dir"):
+            with contextlib.suppress(Exception):  # Hydra itself reports an override it cannot parse
+                given[key] = str(OverridesParser.create().parse_override(arg).value())
+    places = [(f"{k}={v}", v, "choose another") for k, v in given.items()] or [
+        (f"the working directory {os.getcwd()}", os.getcwd(), "run from another or set hydra.run.dir=...")
+    ]
+    for what, value, advice in places:
+        path = Path(value.split("${")[0] or ".").absolute()
+        found = next(p for p in (path, *path.parents) if p.exists())
+        if not found.is_dir():
+            raise ConfigError(f"{what}: {found} is a file, not a directory; {advice}")
+        if not os.access(found, os.W_OK | os.X_OK) or os.statvfs(found).f_flag & os.ST_RDONLY:
+            raise ConfigError(f"{what}: {found} cannot be written (read-only); {advice}")
+
+
+def main() -> None:
+    try:
+        check_group_choices(sys.argv[1:])
+        check_output_dirs(sys.argv[1:])
+        portable.reexec(sys.argv[1:])
+    except (ConfigError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    _app()

@@ -1,0 +1,168 @@
+"""What the config tree (``conf/``) holds, read from its files rather than listed again here: the groups
+and their options, the top-level keys, the ``_target_``s of each group, and how a failure to build a node
+is put in one line naming the key the user set.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Iterator
+from functools import cache
+from importlib.resources import files
+from typing import Any
+
+from hydra.errors import InstantiationException
+from hydra.utils import get_object, instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from qe import checks
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot run; the message names the bad value and what is allowed."""
+
+
+@cache
+def primary() -> dict:
+    """``conf/config.yaml`` as written (its defaults list and its own keys)."""
+    return OmegaConf.to_container(OmegaConf.create(files("conf").joinpath("config.yaml").read_text()))
+
+
+@cache
+def groups() -> tuple[str, ...]:
+    """The config groups a command line chooses from: the primary defaults list's, and ``experiment``."""
+    chosen = [next(iter(d)) for d in primary()["defaults"] if isinstance(d, dict)]
+    return (*chosen, "experiment")
+
+
+def group_options(group: str) -> list[str]:
+    """The options of a config group: the YAML files in ``conf/<group>/``."""
+    return sorted(p.name[:-5] for p in files("conf").joinpath(group).iterdir() if p.name.endswith(".yaml"))
+
+
+def check_group_choices(overrides: Iterable[str]) -> None:
+    """``objective=foo`` (or a sweep ``objective=a,foo``) naming no option of the group: a one-line error
+    listing the options, before Hydra composes anything."""
+    for arg in overrides:
+        key, sep, value = arg.lstrip("+").partition("=")
+        if not sep or key not in groups() or "(" in value:
+            continue
+        options = group_options(key)
+        for choice in value.split(","):
+            if choice.strip() not in options:
+                raise ConfigError(f"unknown {key} {choice.strip()!r}; choose one of {options}")
+
+
+def check_top_level(cfg: DictConfig) -> None:
+    """A top-level key that ``conf/config.yaml`` does not hold (``+foo=1``) is refused: no part reads it."""
+    known = ({k for k in primary() if k != "defaults"} | set(groups())) - {"experiment", "scale"}
+    for key in cfg:
+        if key not in known:
+            raise ConfigError(f"unknown config key {key!r}; the keys here: {sorted(known)}")
+
+
+def targets(node: Any, where: str = "") -> Iterator[tuple[str, str]]:
+    """(dotted key, target) for every ``_target_`` in a plain config tree (dicts and lists)."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            path = f"{where}.{key}" if where else str(key)
+            if key == "_target_":
+                yield path, str(value)
+            else:
+                yield from targets(value, path)
+    elif isinstance(node, list | tuple):
+        for i, value in enumerate(node):
+            yield from targets(value, f"{where}[{i}]")
+
+
+def _yaml_files(folder) -> Iterator:
+    for entry in folder.iterdir():
+        if entry.is_dir():
+            yield from _yaml_files(entry)
+        elif entry.name.endswith(".yaml"):
+            yield entry
+
+
+@cache
+def conf_targets(folder: str = "") -> tuple[str, ...]:
+    """Every ``_target_`` the config files under ``conf/<folder>`` name, sorted."""
+    root = files("conf").joinpath(folder) if folder else files("conf")
+    found = set()
+    for path in _yaml_files(root):
+        raw = OmegaConf.to_container(OmegaConf.create(path.read_text()), resolve=False)
+        found.update(t for _, t in targets(raw))
+    return tuple(sorted(found))
+
+
+# Where each kind of node's classes are configured, for the list a failed ``_target_`` shows.
+KIND_FOLDERS = {
+    "objective.objectives": "objective/part",
+    "objective.ranker": "objective/ranker",
+    "strategy": "strategy",
+    "env.task": "env",
+    "logger": "logger",
+    "optimizer": "optimizer",
+}
+
+
+def source_key(cfg: DictConfig, path: str, name: str) -> str:
+    """The key a user sets for argument ``name`` of the node at ``path``: where an interpolation
+    (``${population}``, ``${..fn}``) points, else ``path.name``."""
+    node = OmegaConf.select(cfg, path)
+    raw = OmegaConf.to_container(node, resolve=False).get(name) if isinstance(node, DictConfig) else None
+    found = re.fullmatch(r"\$\{(\.*)([\w.]+)\}", raw) if isinstance(raw, str) else None
+    if found is None:
+        return f"{path}.{name}"
+    dots, target = found.groups()
+    if not dots:
+        return target
+    parent = path.split(".")[: len(path.split(".")) - len(dots) + 1]
+    return ".".join([*parent, target])
+
+
+def named(cfg: DictConfig, path: str, cls, error: Exception) -> ConfigError:
+    """A constructor's refusal of the node at ``path`` in one line naming the config key: a failed check
+    (``name=value ...``) at the key the user sets, an unknown or missing key, or what it raised."""
+    if isinstance(error, TypeError):
+        keyword = checks.keyword_error(path, cls, error) if cls is not None else None
+        if keyword is not None:
+            return ConfigError(str(keyword))
+    text = str(error).splitlines()[0] if str(error) else type(error).__name__
+    found = re.match(r"(\w+)([.=])", text)
+    if isinstance(error, ValueError) and found and cls is not None and found.group(1) in checks.settings(cls):
+        key = source_key(cfg, path, found.group(1))
+        return ConfigError(f"{key}{text[len(found.group(1)) :]}")
+    if isinstance(error, ValueError | TypeError):
+        return ConfigError(f"{path}: {text}")
+    return ConfigError(f"{path}: building {getattr(cls, '__name__', cls)} raised {type(error).__name__}: {text}")
+
+
+def locate(cfg: DictConfig, path: str) -> Any:
+    """The class (or function) the node at ``path`` names; one that cannot be found is a ``ConfigError``
+    listing the classes configured for its kind."""
+    node = OmegaConf.select(cfg, path)
+    target = node.get("_target_") if isinstance(node, DictConfig) else None
+    if target is None:
+        return None
+    try:
+        return get_object(target)
+    except Exception as err:  # noqa: BLE001 (Hydra's own message says why it cannot be found)
+        kind = next((v for k, v in KIND_FOLDERS.items() if path.startswith(k)), "")
+        reason = str(err).splitlines()[0]
+        raise ConfigError(
+            f"{path}._target_={target!r} cannot be built ({reason}); classes here: {list(conf_targets(kind))}"
+        ) from err
+
+
+def build_node(cfg: DictConfig, path: str, **runtime: Any) -> Any:
+    """``instantiate`` the node at ``path`` (with ``runtime`` objects as further arguments), a failure
+    named by ``named``."""
+    cls = locate(cfg, path)
+    node = OmegaConf.select(cfg, path)
+    try:
+        return instantiate(node, **runtime)
+    except InstantiationException as err:
+        cause = err.__cause__ if err.__cause__ is not None else err
+        raise named(cfg, path, cls, cause) from err
+    except (ValueError, TypeError) as err:
+        raise named(cfg, path, cls, err) from err

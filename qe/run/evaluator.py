@@ -1,0 +1,131 @@
+"""One generation's evaluations on this process or on every rank of a process group.
+
+Every rank derives the same jobs from the offspring (their run seed and generation); each claims jobs
+dynamically from a shared counter, evaluates them, and the per-job results are gathered so that every
+rank holds all of them, in job order. Parameters never travel: only fitness, BC, extras, recorded
+observation sums and each rank's busy seconds do (``balance``: how evenly the ranks shared the work,
+since the generation waits for the last of them). Every centre measurement is handed to ``on_measured``
+(the trainer shows it to every part) as soon as it is made.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import torch
+from torch import Tensor
+
+from qe import stopping
+from qe.algorithm.es import Offspring
+from qe.evaluation.records import EpisodeError, Evaluation, Jobs, assemble
+from qe.evaluation.tasks import Task
+from qe.evaluation.work import LocalWork, StoreWork
+from qe.seeding import CENTER_STREAM, episode_seeds
+
+from .distributed import DistContext, silent_ranks
+
+
+class EvaluationError(RuntimeError):
+    """A task failed in a generation; the message names the env, generation, offspring and seed."""
+
+
+class Evaluator:
+    """Runs a task's jobs locally (``context`` None or of one rank) or across a process group; a rank
+    whose task makes no progress for ``timeout_s`` fails the run (``stopping.watch``)."""
+
+    def __init__(
+        self,
+        task: Task,
+        context: DistContext | None,
+        timeout_s: float | None,
+        on_measured: Callable[[Evaluation, int], None],
+    ) -> None:
+        self.task, self.context, self.timeout_s, self.on_measured = task, context, timeout_s, on_measured
+        self.balance = 1.0  # of the last run: mean over ranks of their busy seconds / the longest's
+
+    def generation(self, offspring: Offspring) -> tuple[Evaluation, Evaluation]:
+        """The offspring's episodes and their centre's: its ``center_episodes`` noiseless episodes, run in
+        the same stream so that they fill env slots beside the offspring's instead of running alone at
+        the end (or the strategy's own measurement, where it made one)."""
+        p, c, g = offspring.size, offspring.center_episodes, offspring.generation
+        record = self.task.record_mask(offspring.seed, g, p)
+        seeds = torch.cat(
+            [episode_seeds(offspring.seed, g, torch.arange(p)),
+             episode_seeds(offspring.seed, g, torch.arange(c), stream=CENTER_STREAM)]
+        )  # fmt: skip
+        center = offspring.center
+
+        def params(idx: Tensor) -> Tensor:
+            rows = center.expand(idx.numel(), -1).clone()
+            own = idx < p
+            if own.any():
+                rows[own] = offspring.params(idx[own])
+            return rows
+
+        jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
+        ev = self.run(jobs, "", g, p)
+        if offspring.center_evaluation is not None:
+            return ev.select(slice(0, p)), offspring.center_evaluation
+        measured = ev.select(slice(p, p + c))
+        self.on_measured(measured, g)
+        return ev.select(slice(0, p)), measured
+
+    def measure(self, center: Tensor, seed: int, generation: int, episodes: int, tag: str) -> Evaluation:
+        """``episodes`` noiseless episodes of ``center`` alone, seeded as generation ``generation``'s
+        centre episodes; ``tag`` tells this evaluation apart from the generation's others."""
+        seeds = episode_seeds(seed, generation, torch.arange(episodes), stream=CENTER_STREAM)
+        rows = center.detach().clone()
+        jobs = Jobs(episodes, lambda idx: rows.expand(idx.numel(), -1).clone(), seeds,
+                    torch.zeros(episodes, dtype=torch.bool))  # fmt: skip
+        measured = self.run(jobs, tag, generation, 0)
+        self.on_measured(measured, generation)
+        return measured
+
+    def run(self, jobs: Jobs, tag: str, generation: int, offspring: int) -> Evaluation:
+        """Every job, evaluated here or across the group; an episode's failure names the generation and,
+        for the first ``offspring`` jobs, the offspring (the others are centre episodes)."""
+        try:
+            return self._run(jobs, tag, generation)
+        except EpisodeError as err:
+            job = err.job
+            who = f"offspring {job}" if job < offspring else f"centre episode {job - offspring}"
+            raise EvaluationError(
+                f"{err.source} raised {type(err.cause).__name__}: {err.cause} at generation {generation}, "
+                f"{who} (episode seed {err.seed})"
+            ) from err
+
+    def _evaluate(self, jobs: Jobs, work, generation: int) -> Evaluation:
+        """This rank's share of the jobs, watched: ``timeout_s`` without progress is an error."""
+        try:
+            with stopping.watch(self.timeout_s):
+                return self.task.evaluate(jobs, work)
+        except stopping.Stalled as err:
+            rank = 0 if self.context is None else self.context.rank
+            raise EvaluationError(
+                f"rank {rank} made no progress for worker_timeout_s={err.timeout_s:g} s at generation "
+                f"{generation}: its task hangs (no env step taken, no function call returned)"
+            ) from None
+
+    def _run(self, jobs: Jobs, tag: str, generation: int) -> Evaluation:
+        ctx = self.context
+        if ctx is None or ctx.world == 1:
+            self.balance = 1.0
+            return assemble([self._evaluate(jobs, LocalWork(jobs.total), generation)], jobs.total)
+        key = f"{ctx.namespace}g{generation}{tag}"  # the work counter's key
+        work = StoreWork(ctx.store, key, jobs.total)
+        start = time.perf_counter()
+        part = self._evaluate(jobs, work, generation)
+        busy = time.perf_counter() - start
+        ctx.bytes_sent += work.bytes_sent
+        ctx.store.set(f"{key}/done/{ctx.rank}", "1")
+        waiting = time.perf_counter()
+        try:
+            gathered = ctx.all_gather((part, busy))
+        except RuntimeError as err:
+            stopping.check()  # a stop signal reached the other ranks too, and they left the gather
+            waited = time.perf_counter() - waiting
+            raise EvaluationError(silent_ranks(ctx, key, generation, self.timeout_s, waited)) from err
+        seconds = [b for _, b in gathered]
+        self.balance = sum(seconds) / (len(seconds) * max(seconds)) if max(seconds) > 0 else 1.0
+        return assemble([p for p, _ in gathered], jobs.total)

@@ -1,0 +1,57 @@
+"""Figures: the 2-D histogram of a generation's final positions, with what the task draws (its walls)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+from .outputs import atomic_write  # noqa: E402
+
+
+def final_position_histogram(
+    bc: np.ndarray, path: str | Path, geometry: dict | None, title: str, bins: int = 60
+) -> Path:
+    """2-D histogram of final (x, y) positions (the paper's per-run figure); the task's ``geometry``
+    (``Task.geometry``: its boxes, a trap's walls) as grey boxes."""
+    walls = np.asarray(geometry["boxes"], dtype=float).reshape(-1, 4) if geometry else None
+    bc = np.asarray(bc, dtype=float)
+    finite = np.isfinite(bc).all(axis=1)
+    xy = bc[finite]
+    pts = [xy] + ([walls[:, [0, 2]], walls[:, [1, 3]]] if walls is not None else [])
+    allp = np.concatenate([p for p in pts if len(p)]) if any(len(p) for p in pts) else np.zeros((1, 2))
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    pad = 0.05 * max(float((hi - lo).max()), 1.0)
+    lo, hi = lo - pad, hi + pad
+    side = float((hi - lo).max())
+    mid = (lo + hi) / 2
+    lo, hi = mid - side / 2, mid + side / 2
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    h = ax.hist2d(
+        xy[:, 0], xy[:, 1], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]], cmap="viridis", cmin=1
+    )
+    fig.colorbar(h[3], ax=ax, label="offspring")
+    if walls is not None:
+        for x0, x1, y0, y1 in walls:
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.35", alpha=0.6, zorder=3))
+    ax.plot([0], [0], marker="+", color="red", markersize=10, zorder=4, label="start")
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("final x")
+    ax.set_ylabel("final y")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format=path.suffix[1:]))
+    finally:
+        plt.close(fig)
+    return path

@@ -1,0 +1,278 @@
+"""Launching a run: its processes, its directory, and one rank's training.
+
+With ``workers=N`` (default: every core) the run is a gloo process group of N ranks on this machine, this
+process being rank 0; under ``torchrun`` the group is torchrun's. Every rank runs the same loop on the
+same jobs and applies the same update; rank 0 alone writes the outputs. Rank 0 claims the run directory
+first (``check_resume``, then the lock), so a refused run has changed nothing.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from qe import stopping
+
+from . import budget, portable
+from .build import RunParts, build
+from .config import ConfigError
+from .distributed import (
+    DistContext,
+    close_group,
+    init_group,
+    main_store,
+    report_failure,
+    resolve_workers,
+    single_thread_per_worker,
+    under_torchrun,
+    wait_for_workers,
+    worker_store,
+)
+from .evaluator import EvaluationError
+from .identity import differences, rank_identity, rank_mismatch, run_identity
+from .outputs import DirectoryInUse, RunLock, RunOutputs
+from .trainer import FORMAT, Trainer
+
+LOG = "cli.log"  # Hydra's job log in the run directory (the app's module is qe/run/cli.py)
+LOOPBACK = "lo0" if sys.platform == "darwin" else "lo"  # the loopback interface's name
+
+
+def make_trainer(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContext | None) -> Trainer:
+    main = context is None or context.is_main
+    return Trainer(
+        strategy=parts.strategy,
+        task=parts.task,
+        selection=parts.selection,
+        generations=cfg.generations,
+        population_every=parts.output.population_every,
+        progress=cfg.progress,
+        logger=parts.logger if main else None,
+        outputs=RunOutputs(run_dir, parts.output.keep_checkpoints),
+        context=context,
+        worker_timeout_s=parts.launch.worker_timeout_s,
+        identity=run_identity(cfg),
+        config=OmegaConf.to_container(cfg, resolve=True),
+    )
+
+
+def run_rank(
+    cfg: DictConfig, run_dir: str, parts: RunParts, context: DistContext | None, state: dict | None = None
+) -> Trainer:
+    """Train this rank's copy of the run; only the main rank writes to ``run_dir``. On resume the main
+    rank's checkpoint ``state`` (read by ``check_resume``) is sent to every other rank (they need not
+    share its disk)."""
+    trainer = make_trainer(cfg, run_dir, parts, context)
+    if context is not None:
+        state = context.broadcast(state)
+    if state is not None:
+        trainer.load_state_dict(state)
+        if trainer.is_main:  # the rows it covers, whatever the file lost or holds past them
+            trainer.outputs.write_metrics(trainer.rows)
+    trainer.start()
+    if context is not None:
+        context.barrier()
+    title = f"{parts.method.label} on {cfg.env.name}"
+    try:
+        with stopping.stop_on_signals():
+            if trainer.is_main and state is None:
+                trainer.outputs.save_checkpoint(trainer.state_dict())  # generation 0: a stop can resume
+            trainer.run()
+    except BaseException:
+        trainer.finish(1, parts.output.histogram, title)
+        raise
+    trainer.finish(0, parts.output.histogram, f"{title}, generation {trainer.generation - 1}")
+    return trainer
+
+
+def check_resume(cfg: DictConfig, outputs: RunOutputs) -> dict | None:
+    """``resume``: ``auto`` continues a run whose directory holds a checkpoint, ``true`` requires one,
+    ``false`` starts afresh and refuses a directory that already holds a run. Nothing already written is
+    deleted: a directory holding metrics or checkpoint files but no readable checkpoint is refused, and so
+    are a checkpoint of another format and one of another run (its identity, ``qe.run.identity``, differs
+    from this config's: the message names the keys). Reads only. Returns the checkpoint to resume from."""
+    mode, found, rows = str(cfg.resume).lower(), outputs.has_checkpoint(), outputs.holds_metrics()
+    if mode == "false" and (found or rows):
+        raise ConfigError(
+            f"{outputs.dir} already holds a run; continue it with resume=auto or resume=true, "
+            "or start elsewhere (hydra.run.dir=...)"
+        )
+    if not (found or rows):
+        if mode == "true":
+            raise ConfigError(f"resume=true but {outputs.dir} holds no checkpoint")
+        return None
+    state = outputs.load_checkpoint()
+    if state is None:
+        held = "checkpoint files that cannot be read" if found else "metrics.jsonl but no checkpoint"
+        raise ConfigError(
+            f"{outputs.dir} holds {held}, so it cannot be resumed, and nothing there is changed; "
+            "start the run elsewhere (hydra.run.dir=...)"
+        )
+    if state.get("format") != FORMAT:
+        raise ConfigError(
+            f"{outputs.dir} holds a checkpoint of format {state.get('format', 1)}, written by an earlier "
+            f"version of this framework; this one reads format {FORMAT}: start the run elsewhere "
+            "(hydra.run.dir=...)"
+        )
+    differ = differences(state["config"], run_identity(cfg))
+    if differ:
+        raise ConfigError(
+            f"{outputs.dir} holds another run ({'; '.join(differ)}); resume it with its own config, "
+            "or start elsewhere (hydra.run.dir=...)"
+        )
+    done = int(state["generation"])
+    if cfg.generations < done:
+        raise ConfigError(
+            f"generations={cfg.generations} is below the {done} generations the checkpoint in {outputs.dir} "
+            f"holds; ask for generations >= {done} to continue it, or start elsewhere (hydra.run.dir=...)"
+        )
+    return state
+
+
+def _worker(rank: int, world: int, port: int, cfg: dict, run_dir: str) -> None:
+    """Entry point of a worker process started by ``train``."""
+    single_thread_per_worker(world)
+    config = OmegaConf.create(cfg)
+    parts = build(config)
+    context = init_group(rank, world, worker_store(port, world), config.worker_timeout_s)
+    try:
+        run_rank(config, run_dir, parts, context)
+    except stopping.StopRequested as stop:
+        sys.exit(stop.exit_code)
+    except Exception as err:  # rank 0 names this rank in one line; the traceback goes to the run's log
+        report_failure(
+            context, str(err) if isinstance(err, EvaluationError) else f"{type(err).__name__}: {err}"
+        )
+        with open(Path(run_dir) / LOG, "a") as f:
+            f.write(f"worker rank {rank} failed:\n{traceback.format_exc()}")
+        sys.exit(1)
+    finally:
+        close_group()
+
+
+def train(
+    cfg: DictConfig, run_dir: str, concurrent_jobs: int = 1, accepted: Callable[[], None] | None = None
+) -> Trainer:
+    """Build the run described by ``cfg`` (checking it first) and train it on ``cfg.workers`` ranks
+    (``auto``: this machine's cores divided among ``concurrent_jobs`` runs going on beside it), or on
+    torchrun's. Rank 0 checks the directory (``claim``), then holds its lock for the whole run and calls
+    ``accepted`` (the Hydra app writes ``.hydra/`` there): a refused run has changed nothing."""
+    try:
+        torchrun = under_torchrun()
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    from .build import settings
+
+    launch, _, _ = settings(cfg)
+    if launch.portable:
+        try:
+            portable.check_pinned()
+        except ValueError as err:
+            raise ConfigError(str(err)) from err
+    world = int(os.environ["WORLD_SIZE"]) if torchrun else resolve_workers(launch.workers, concurrent_jobs)
+    parts = build(cfg, budget.processes_here(world))
+    if int(os.environ.get("RANK", "0")) == 0:
+        budget.announce_size(parts.task, cfg.population + cfg.strategy.center_episodes, world)
+    if torchrun:
+        return _train_torchrun(cfg, run_dir, parts, accepted)
+    state, lock = claim(cfg, run_dir, accepted)
+    try:
+        return _train(cfg, run_dir, world, parts, state)
+    finally:
+        lock.release()
+
+
+def claim(cfg: DictConfig, run_dir: str, accepted: Callable[[], None] | None) -> tuple[dict | None, RunLock]:
+    """Rank 0's hold on the run directory: the checkpoint to resume from (``check_resume``) and the
+    directory's lock, then ``accepted``; a ``ConfigError`` changes nothing."""
+    outputs = RunOutputs(run_dir)
+    state = check_resume(cfg, outputs)  # refused before any worker starts
+    try:
+        lock = outputs.lock()
+    except DirectoryInUse as err:
+        raise ConfigError(f"{err}: wait for it to end, or start elsewhere (hydra.run.dir=...)") from err
+    if accepted is not None:
+        accepted()
+    if state is not None:
+        log_resume(outputs, state, cfg.generations)
+    return state, lock
+
+
+def log_resume(outputs: RunOutputs, state: dict, generations: int) -> None:
+    import logging
+
+    log = logging.getLogger("qe")
+    log.info("resuming from %s at generation %d", outputs.loaded_from, state["generation"])
+    if generations == state["generation"]:
+        log.info("the run in %s is complete: its checkpoint holds all %d generations", outputs.dir, generations)
+
+
+def _train_torchrun(
+    cfg: DictConfig, run_dir: str, parts: RunParts, accepted: Callable[[], None] | None
+) -> Trainer:
+    """Every rank joins torchrun's group first, so that a mismatch of configs between nodes, or rank 0
+    refusing the directory, stops every rank with the same line."""
+    context = init_group(timeout_s=parts.launch.worker_timeout_s)
+    lock = None
+    try:
+        single_thread_per_worker(context.world)
+        mismatch = rank_mismatch(context.all_gather(rank_identity(cfg)))
+        if mismatch:
+            raise ConfigError(mismatch)
+        state, refusal = None, None
+        if context.is_main:
+            try:
+                state, lock = claim(cfg, run_dir, accepted)
+            except ConfigError as err:
+                refusal = str(err)
+        refusal = context.broadcast(refusal)
+        if refusal is not None:
+            raise ConfigError(refusal if context.is_main else f"rank 0 refused the run: {refusal}")
+        return run_rank(cfg, run_dir, parts, context, state)
+    finally:
+        if lock is not None:
+            lock.release()
+        close_group()
+
+
+def _train(cfg: DictConfig, run_dir: str, world: int, parts: RunParts, state: dict | None) -> Trainer:
+    """The run on this machine: in this process alone, or as rank 0 of ``world`` started here."""
+    if world > cfg.population:
+        raise ConfigError(f"workers={world} is more than the population of {cfg.population}")
+    if world == 1:
+        return run_rank(cfg, run_dir, parts, None, state)
+    single_thread_per_worker(world)
+    os.environ.setdefault("GLOO_SOCKET_IFNAME", LOOPBACK)  # gloo's own sockets on loopback too
+    if mp.get_start_method(allow_none=True) not in (None, "spawn", "fork", "forkserver"):
+        mp.set_start_method("spawn", force=True)  # a joblib (loky) job: its children cannot use "loky"
+    store = main_store(world)
+    container = OmegaConf.to_container(cfg, resolve=True)
+    spawn = mp.get_context("spawn")
+    procs = [
+        spawn.Process(target=_worker, args=(r, world, store.port, container, run_dir))
+        for r in range(1, world)
+    ]
+    for p in procs:
+        p.start()
+    ok = False
+    try:
+        wait_for_workers(store, procs)
+        context = init_group(0, world, store, parts.launch.worker_timeout_s)
+        context.exit_codes = lambda: {rank: p.exitcode for rank, p in enumerate(procs, start=1)}
+        trainer = run_rank(cfg, run_dir, parts, context, state)
+        ok = True
+    finally:
+        close_group()
+        for p in procs:  # after a failure or a stop, workers may wait on rank 0: do not wait long
+            p.join(timeout=60 if ok else 5)
+            if p.exitcode is None:
+                p.kill()
+    failed = [p.exitcode for p in procs if p.exitcode]
+    if failed:
+        raise RuntimeError(f"worker processes exited with codes {failed}")
+    return trainer

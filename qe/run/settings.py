@@ -1,0 +1,55 @@
+"""The run's settings that are no part's: how it is launched and what it writes, checked when made."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from qe import checks
+
+
+@dataclass(frozen=True)
+class Launch:
+    """``workers`` (``auto``: every core this machine gives the run), ``worker_timeout_s`` (a rank that
+    makes no progress or goes silent this long ends the run), ``resume`` (``auto``, true or false) and
+    ``portable`` (the AVX2 kernels on every CPU, ``qe.run.portable``)."""
+
+    workers: int | str
+    worker_timeout_s: float
+    resume: str | bool
+    portable: bool
+
+    def __post_init__(self) -> None:
+        if self.workers != "auto" and not (checks.is_integer(self.workers) and self.workers >= 1):
+            raise checks.refuse("workers", self.workers, "auto or an integer >= 1")
+        checks.real("worker_timeout_s", self.worker_timeout_s, low=0.0, strict=True)
+        if self.resume != "auto" and not isinstance(self.resume, bool):
+            raise checks.refuse("resume", self.resume, "auto, true or false")
+        checks.boolean("portable", self.portable)
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """What the run directory holds beside metrics.jsonl and the checkpoint: population snapshots every
+    ``population_every`` generations (and the last), the final-position ``histogram``, and the last
+    ``keep_checkpoints`` checkpoints."""
+
+    population_every: int
+    histogram: bool
+    keep_checkpoints: int
+
+    def __post_init__(self) -> None:
+        checks.integer("population_every", self.population_every, low=1)
+        checks.boolean("histogram", self.histogram)
+        checks.integer("keep_checkpoints", self.keep_checkpoints, low=0)
+
+
+@dataclass(frozen=True)
+class Method:
+    """A method (``conf/objective/``): its ``name`` (the config's), the ``label`` figures show, the
+    ``color`` they draw it in, its ``objectives`` and its ``ranker``."""
+
+    name: str
+    label: str
+    color: str | None
+    objectives: dict
+    ranker: dict

@@ -1,0 +1,231 @@
+"""The ES training loop, top to bottom.
+
+Each generation: ``offspring = strategy.ask(g)`` → rollouts → (fitness, BC) → scores → utilities →
+``strategy.tell(offspring, utilities)`` (gradient, optimizer) → every part's ``update`` → the metrics row,
+population snapshots and a checkpoint. The loop is the same for every strategy (one centre, a
+meta-population, ...): what differs lives in the strategy. Every part follows ``qe.parts``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from qe import checks, stopping
+from qe.algorithm.selection import Selection
+from qe.algorithm.strategy import Strategy
+from qe.evaluation.records import Evaluation, valid_mask
+from qe.evaluation.tasks import Task
+from qe.parts import Generation, Part, Run, RunEnd
+
+from .distributed import DistContext
+from .evaluator import EvaluationError, Evaluator
+from .figures import final_position_histogram
+from .outputs import RunOutputs
+
+# The metrics row's entries measured on the clock (they differ between runs of the same seeds):
+# ``eval_balance`` is the mean over ranks of their busy seconds in the generation's evaluation over the
+# longest's (1 with one rank; the generation waits for the last rank, so 1 − it is the tail's idle share).
+TIMING_KEYS = ("wall_s", "steps_per_s", "eval_balance")
+FORMAT = 2  # of the checkpoint: a checkpoint of another format is refused, naming the one it holds
+
+
+def population_metrics(ev: Evaluation) -> dict:
+    """Summaries over the valid offspring: mean/max fitness, evolvability = trace of the BC covariance,
+    how many episodes were invalid, and the share of the offspring for which each per-episode flag the
+    task reports (``escaped``, say) holds, as ``<flag>_frac``."""
+    valid = valid_mask(ev)
+    fitness, bc = ev.fitness[valid], ev.bc[valid].double()
+    row = {
+        "fitness_mean": float(fitness.mean()),
+        "fitness_max": float(fitness.max()) if fitness.numel() else float("nan"),
+        "fitness_std": float(fitness.std()),
+        "evolvability": float(bc.var(dim=0, unbiased=False).sum()),
+        "bc_mean": bc.mean(dim=0).tolist(),
+        "invalid_episodes": int((~valid).sum()),
+    }
+    for key, value in ev.extras.items():
+        if key != "invalid" and value.dtype == torch.bool and value.ndim == 1:
+            row[f"{key}_frac"] = float(value[valid].float().mean())
+    return row
+
+
+def check_loop(generations: int, population_every: int, progress: bool) -> None:
+    """The loop's settings, each checked in one line."""
+    checks.integer("generations", generations, low=0)
+    checks.integer("population_every", population_every, low=1)
+    checks.boolean("progress", progress)
+
+
+class Trainer:
+    """Runs ``generations`` ES generations of ``task`` with ``strategy``, ranking offspring by
+    ``selection``; ``logger`` records (a ``qe.parts`` part too) and ``outputs`` writes the run directory
+    (None: nothing is written). On a process group (``context``) every rank runs this loop alike and
+    only the main rank records.
+
+    Its checkpoint (``state_dict``) is composed of its parts' states, the metrics rows it covers and the
+    run's ``identity`` (the config keys that define it: a resume compares them).
+    """
+
+    def __init__(
+        self,
+        strategy: Strategy,
+        task: Task,
+        selection: Selection,
+        generations: int,
+        population_every: int,
+        progress: bool,
+        logger: Part | None = None,
+        outputs: RunOutputs | None = None,
+        context: DistContext | None = None,
+        worker_timeout_s: float | None = None,
+        identity: dict | None = None,
+        config: dict | None = None,
+    ) -> None:
+        check_loop(generations, population_every, progress)
+        self.generations, self.population_every, self.progress = generations, population_every, progress
+        self.strategy, self.task, self.selection = strategy, task, selection
+        self.logger = logger or Part()
+        self.outputs, self.context = outputs, context
+        self.is_main = context is None or context.is_main
+        self.evaluator = Evaluator(task, context, worker_timeout_s, self.measured)
+        self.identity, self.config = identity or {}, config or {}
+        self.generation = 0
+        self.env_steps = 0
+        self.wall_s = 0.0
+        self.rows: list[dict] = []  # every generation's metrics row so far
+        self.last: Evaluation | None = None
+        self._measured_steps = 0  # env steps of the centre measurements since the last row
+
+    @property
+    def parts(self) -> list[Part]:
+        """The parts that update, in the order they do: the selection's, the task's (its observation
+        statistics), then the strategy's (which may measure a centre with those statistics)."""
+        return [self.selection, self.task, self.strategy]
+
+    def measured(self, center: Evaluation, generation: int) -> None:
+        """A policy's centre episodes, just measured: every part observes them."""
+        self._measured_steps += center.steps
+        for part in [*self.parts, self.logger]:
+            part.observe(center, generation)
+
+    def start(self) -> None:
+        """Every part's ``start``, once, before the first generation of this process."""
+        run_dir = self.outputs.dir if self.outputs is not None else None
+        run = Run(run_dir, self.config, self.is_main, self.evaluator.measure, self.task.geometry())
+        for part in [*self.parts, self.logger]:
+            part.start(run)
+        if self.is_main and self.outputs is not None:
+            self.outputs.save_geometry(self.task.geometry())
+
+    def step(self) -> dict:
+        """One generation; returns its metrics row."""
+        g, t0 = self.generation, time.perf_counter()
+        offspring = self.strategy.ask(g)
+        evaluation, center = self.evaluator.generation(offspring)
+        balance = self.evaluator.balance  # of the offspring's evaluation, before any centre is measured
+        if not bool(valid_mask(evaluation).any()):
+            raise EvaluationError(
+                f"every one of the {evaluation.fitness.numel()} offspring of generation {g} is invalid (a "
+                "non-finite fitness, BC or observation): the run stops here, its last checkpoint kept"
+            )
+        gen = Generation(g, offspring, evaluation, center)
+        gen.utilities = self.selection.utilities(evaluation)
+        gen.gradient = self.strategy.tell(offspring, gen.utilities)
+        for part in self.parts:
+            part.update(gen)
+        dt = time.perf_counter() - t0
+        steps, self._measured_steps = evaluation.steps + self._measured_steps, 0
+        self.env_steps += steps
+        self.wall_s += dt
+        self.generation = g + 1
+        self.last = evaluation
+        gen.row = {
+            "generation": g,
+            **population_metrics(evaluation),
+            "center_fitness": float(center.fitness[valid_mask(center)].mean()),
+            "grad_norm": float(gen.gradient.norm()),
+            **self.strategy.metrics(),
+            "env_steps": self.env_steps,
+            "wall_s": round(self.wall_s, 4),
+            "steps_per_s": round(steps / dt, 1) if dt > 0 else 0.0,
+            "eval_balance": round(balance, 4),
+            **self.selection.metrics(),
+            **self.task.metrics(),
+        }
+        gen.snapshot = g % self.population_every == 0 or self.generation == self.generations
+        self.record(gen)
+        return gen.row
+
+    def record(self, gen: Generation) -> None:
+        """The main rank's record of a generation: its row, its population where it is a snapshot, the
+        logger's ``update`` and the checkpoint."""
+        self.rows.append(gen.row)
+        if not self.is_main:
+            return
+        if self.outputs is not None:
+            self.outputs.append_metrics(gen.row)
+            if gen.snapshot:
+                self.outputs.save_population(gen.index, {"fitness": gen.evaluation.fitness,
+                                                         "bc": gen.evaluation.bc, **gen.evaluation.extras})
+        self.logger.update(gen)
+        if self.outputs is not None:
+            self.outputs.save_checkpoint(self.state_dict())
+
+    def run(self) -> list[dict]:
+        """Train to ``generations`` from wherever the state is; returns the metrics rows of this call."""
+        first = len(self.rows)
+        # No bar at all without progress: even a disabled tqdm makes a multiprocessing lock, which a worker
+        # killed mid-run leaves behind for the resource tracker to warn about at the run's end.
+        bar = None
+        if self.progress and self.is_main:
+            bar = tqdm(total=self.generations, initial=self.generation, desc="generations", dynamic_ncols=True)
+        while self.generation < self.generations:
+            stopping.check()
+            row = self.step()
+            if bar is not None:
+                fit, evo, sps = row["fitness_mean"], row["evolvability"], row["steps_per_s"]
+                bar.set_postfix(fit=f"{fit:.3g}", evo=f"{evo:.3g}", sps=f"{sps:.0f}", refresh=False)
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+        return self.rows[first:]
+
+    def finish(self, exit_code: int, histogram: bool, title: str) -> None:
+        """The end of the run for every part: on the main rank, the last generation's final-position
+        histogram (where asked and the BC is 2-D) and the checkpoint, handed to ``finish``."""
+        end = RunEnd(exit_code, self.generation - 1)
+        if self.is_main and self.outputs is not None:
+            if exit_code == 0 and histogram and self.last is not None and self.last.bc.shape[-1] == 2:
+                path = self.outputs.dir / "final_positions.png"
+                final_position_histogram(self.last.bc.numpy(), path, self.task.geometry(), title)
+                end.images["final_positions_last"] = path
+            if self.outputs.checkpoint_path.exists():
+                end.checkpoint = Path(self.outputs.checkpoint_path)
+        for part in [*self.parts, self.logger]:
+            part.finish(end)
+
+    def state_dict(self) -> dict:
+        return {
+            "format": FORMAT,
+            "generation": self.generation,
+            "strategy": self.strategy.state_dict(),
+            "task": self.task.state_dict(),
+            "selection": self.selection.state_dict(),
+            "logger": self.logger.state_dict(),
+            "env_steps": self.env_steps,
+            "wall_s": self.wall_s,
+            "config": dict(self.identity),
+            "metrics": list(self.rows),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.strategy.load_state_dict(state["strategy"])
+        self.task.load_state_dict(state["task"])
+        self.selection.load_state_dict(state["selection"])
+        self.logger.load_state_dict(state["logger"])
+        self.generation, self.env_steps, self.wall_s = state["generation"], state["env_steps"], state["wall_s"]
+        self.rows = list(state["metrics"])
