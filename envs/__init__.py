@@ -3,19 +3,38 @@
 PyBullet robots (the paper's tasks, ``envs.bullet``): ``qe/Ant-v0``, ``qe/Humanoid-v0``,
 ``qe/DirectionalAnt-v0``, ``qe/DirectionalHumanoid-v0``, ``qe/DeceptiveAnt-v0``, ``qe/DeceptiveHumanoid-v0``.
 Point robots (fast, vectorised): ``PointEnv`` (TorchRL, a batch of robots) and gymnasium ids
-``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``.
+``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``: the robot as the project's configs
+set it (``conf/base/point.yaml``, the trap of ``conf/env/deceptive_point.yaml``), read from them.
 """
 
+from importlib.resources import files
+
 from gymnasium.envs.registration import register, registry
+from omegaconf import OmegaConf
 
 from .point import PointEnv, PointGymEnv, PointWorld, Trap, TrapShape
+
+
+def point_robot(**overrides) -> dict:
+    """The point robot's settings as ``conf/base/point.yaml`` sets them, with ``overrides``."""
+    node = OmegaConf.create(files("conf").joinpath("base", "point.yaml").read_text()).task.make_env
+    settings = {k: v for k, v in OmegaConf.to_container(node).items() if not k.startswith("_")}
+    return {**settings, **overrides}
+
+
+def paper_trap() -> TrapShape:
+    """The trap of ``conf/env/deceptive_point.yaml``: the paper's proportions."""
+    node = OmegaConf.create(files("conf").joinpath("env", "deceptive_point.yaml").read_text())
+    trap = OmegaConf.to_container(node.task.make_env.trap)
+    return TrapShape(**{k: v for k, v in trap.items() if not k.startswith("_")})
+
 
 _POINT = "envs.point:PointGymEnv"
 _WALKER = "envs.bullet.walker:WalkerEnv"
 _IDS = {
-    "qe/Point-v0": (_POINT, {}),
-    "qe/DirectionalPoint-v0": (_POINT, {"directional": True}),
-    "qe/DeceptivePoint-v0": (_POINT, {"trap": TrapShape()}),
+    "qe/Point-v0": (_POINT, point_robot()),
+    "qe/DirectionalPoint-v0": (_POINT, point_robot(directional=True)),
+    "qe/DeceptivePoint-v0": (_POINT, point_robot(trap=paper_trap())),
 }
 for _robot in ("Ant", "Humanoid"):
     _IDS[f"qe/{_robot}-v0"] = (_WALKER, {"robot": _robot.lower()})
@@ -33,4 +52,14 @@ def registry_kwargs(env_id: str) -> dict:
     return dict(_IDS[env_id][1])
 
 
-__all__ = ["BULLET_IDS", "registry_kwargs", "PointEnv", "PointGymEnv", "PointWorld", "Trap", "TrapShape"]
+__all__ = [
+    "BULLET_IDS",
+    "registry_kwargs",
+    "point_robot",
+    "paper_trap",
+    "PointEnv",
+    "PointGymEnv",
+    "PointWorld",
+    "Trap",
+    "TrapShape",
+]

@@ -49,16 +49,13 @@ DYNAMICS = ("unicycle", "velocity")
 
 @dataclass(frozen=True)
 class TrapShape:
-    """A U-shaped trap in units of the robot's reach (``max_steps × speed``).
+    """A U-shaped trap in units of the robot's reach (``max_steps × speed``): the side walls start
+    ``opening`` from the start, run ``depth`` to the front wall, and stand ``width`` apart
+    (``conf/env/deceptive_point.yaml`` gives the paper's proportions)."""
 
-    Defaults: the paper's Humanoid trap (Conti et al. 2018), side walls from x = 2.5 m to the front wall
-    at 5.5 m, 3 m apart, for a Humanoid whose ES policies walk about 35 m (SPEC §3): opening / reach
-    2.5 / 35, depth / reach 3 / 35, width / reach 3 / 35.
-    """
-
-    opening: float = 2.5 / 35
-    depth: float = 3.0 / 35
-    width: float = 3.0 / 35
+    opening: float
+    depth: float
+    width: float
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -141,15 +138,15 @@ class PointWorld:
 
     def __init__(
         self,
-        max_steps: int = 350,
-        speed: float = 0.1,
-        dynamics: str = "unicycle",
-        accel: float = 0.01,
-        turn_rate: float = 0.05,
-        directional: bool = False,
-        trap: TrapShape | None = None,
-        wall_thickness: float = 0.2,
-        compliance: float = 0.5,
+        max_steps: int,
+        speed: float,
+        dynamics: str,
+        accel: float,
+        turn_rate: float,
+        directional: bool,
+        trap: TrapShape | None,
+        wall_thickness: float,
+        compliance: float,
     ) -> None:
         if dynamics not in DYNAMICS:
             raise ValueError(f"dynamics={dynamics!r}; choose one of {list(DYNAMICS)}")

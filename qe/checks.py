@@ -70,6 +70,9 @@ def keyword_error(prefix: str, cls, error: TypeError) -> ValueError | None:
     """A ``TypeError`` from calling ``cls`` with a config node's keys, in one line naming the key (an
     unknown one, or one it requires); None for any other ``TypeError``."""
     text = str(error)
+    name = getattr(cls, "__qualname__", getattr(cls, "__name__", ""))
+    if not text.startswith((f"{name}.__init__(", f"{name}(")):
+        return None  # raised deeper, by what the part called
     unknown = re.search(r"unexpected keyword argument '(\w+)'", text)
     if unknown:
         return ValueError(

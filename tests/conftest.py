@@ -5,33 +5,23 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_module
 
+from qe.run.config import group_options
+
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("WANDB_MODE", "offline")
 
-OBJECTIVES = [
-    "es",
-    "evolvability",
-    "entropy_evolvability",
-    "quality_evolvability",
-    "quality_entropy_evolvability",
-]
-NOVELTY_OBJECTIVES = [  # Conti et al.'s NS-ES family and the quality-novelty variants
-    "novelty",
-    "novelty_fitness",
-    "novelty_fitness_adaptive",
-    "quality_novelty",
-    "quality_evolvability_novelty",
-]
-POINT_ENVS = ["point", "directional_point", "deceptive_point"]
-ROBOT_ENVS = [
-    "ant",
-    "humanoid",
-    "directional_ant",
-    "directional_humanoid",
-    "deceptive_ant",
-    "deceptive_humanoid",
-]
-ENVS = [*POINT_ENVS, "function", "gym", *ROBOT_ENVS]
+
+def _method(name: str):
+    with initialize_config_module("conf", version_base="1.3"):
+        return compose("config", overrides=[f"objective={name}"])
+
+
+METHODS = group_options("objective")  # every method the config offers
+COLORS = {m: _method(m).objective.color for m in METHODS}  # each method's colour in the figures
+NOVELTY_METHODS = [m for m in METHODS if "novelty" in _method(m).objective.objectives]  # Conti et al.'s kin
+OTHER_METHODS = [m for m in METHODS if m not in NOVELTY_METHODS]  # ES and the evolvability methods
+ENVS = group_options("env")
+POINT_ENVS = [e for e in ENVS if e.endswith("point") or e == "point"]
 
 # Small and fast: a run of these settings takes well under a second per generation.
 FAST = [
@@ -70,14 +60,19 @@ def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300):
     )
 
 
-def sweep_and_report(root: Path, *args: str) -> Path:
-    """A real multirun into ``root`` (``train.py -m *args``), then ``python -m qe.analysis.report root``."""
+def sweep_and_report(root: Path, *args: str, by: str | None = None) -> Path:
+    """A real multirun into ``root`` (``train.py -m *args``), then ``python -m qe.analysis.report root``
+    (``--by by``)."""
     import subprocess
 
     out = run_cli("-m", *args, f"hydra.sweep.dir={root}", timeout=600)
     assert out.returncode == 0, out.stderr
     report = subprocess.run(
-        [sys.executable, "-m", "qe.analysis.report", str(root)], cwd=ROOT, capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "qe.analysis.report", str(root), *(["--by", by] if by else [])],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert report.returncode == 0, report.stderr
     return root

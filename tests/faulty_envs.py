@@ -3,6 +3,7 @@
 import numpy as np
 from gymnasium.envs.registration import register
 
+from envs import point_robot
 from envs.point import PointGymEnv
 
 
@@ -36,5 +37,5 @@ for fault in ("nan_obs", "inf_fitness", "raise_"):
     register(
         id=f"qe_test/Point-{fault}-v0",
         entry_point="tests.faulty_envs:FaultyPointEnv",
-        kwargs={"fault": fault, "max_steps": 50},
+        kwargs={"fault": fault, **point_robot(max_steps=50)},
     )

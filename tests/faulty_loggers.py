@@ -4,12 +4,12 @@ from qe.run.loggers import LocalLogger
 
 
 class FailsAtTheEnd(LocalLogger):
-    """Records nothing, and fails when the run hands it its final checkpoint."""
+    """Records nothing, and fails when the run ends (writing its final checkpoint, say)."""
 
-    def log_checkpoint(self, path):
+    def finish(self, end):
         raise OSError(28, "No space left on device")
 
 
 class FailsToStart(LocalLogger):
-    def start(self, config, run_dir, state=None):
+    def start(self, run):
         raise ConnectionError("the tracker's server refused the connection")

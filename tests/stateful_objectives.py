@@ -20,9 +20,9 @@ class ArchiveBonus(Objective):
             return fitness.double()
         return fitness.double() + self.weight * torch.cdist(bc.double(), self.archive).min(dim=1).values
 
-    def update(self, ev, center, generation):
-        self.archive = torch.cat([self.archive, center.bc.double().mean(dim=0, keepdim=True)])
-        self.generations.append(generation)
+    def update(self, gen):
+        self.archive = torch.cat([self.archive, gen.center.bc.double().mean(dim=0, keepdim=True)])
+        self.generations.append(gen.index)
 
     def state_dict(self):
         return {"archive": self.archive.clone(), "generations": list(self.generations)}

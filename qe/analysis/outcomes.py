@@ -1,21 +1,22 @@
-"""The trap-size law: escape against trap width / reach, from a sweep's runs (``python -m qe.analysis.report``).
+"""An outcome against a swept config key: ``python -m qe.analysis.report DIR --by KEY``.
 
-Runs of one deceptive task that differ in ``env.task.make_env.trap.width`` (the trap's width as a fraction
-of the robot's reach, ``conf/experiment/trap_sweep.yaml``) form a sweep. Per method and width: the runs whose
-final population is mostly past the wall (with a 95% Wilson interval), the mean final escaped fraction (± std
-over seeds), and the runs that fell back (a generation mostly past the wall, the last one not).
+An outcome is a per-episode flag a task reports (the deceptive tasks' ``escaped``), logged per generation
+as ``<outcome>_frac``, the share of the offspring for which it holds. Runs of one task that differ in a
+config key (``--by env.task.make_env.trap.width``: the trap-size law) are compared per method and value of
+the key: the runs whose final population mostly has the outcome (with a 95% Wilson interval), the mean
+final share (± std over seeds), and the runs that fell back (a generation mostly with it, the last one not).
 
-Why QE-ES falls back is measured on the saved populations (``population/gen_*.npz``): each generation with
-offspring on both sides of the wall is re-ranked with the run's own objectives and ranker, and the trapped
-offspring's share of the top tenth of utilities is set against their share of the population. Where a
-majority is out, a top share above the population share means selection pulls the centre back towards
-the trap.
+Why a run falls back is measured on its saved populations (``population/gen_*.npz``): each generation with
+offspring on both sides is re-ranked with the run's own objectives and ranker (rebuilt only from the
+project's classes or those the user trusts, ``qe.analysis.trust``), and the share of the offspring without
+the outcome in the top tenth of utilities is set against their share of the population. Where most have
+it, a top share above the population share means selection pulls the centre back.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Iterable
 from pathlib import Path
 
 import matplotlib
@@ -26,12 +27,13 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
 
-from .selection import Selection  # noqa: E402
-from .tasks import Evaluation  # noqa: E402
+from qe.algorithm.selection import Selection  # noqa: E402
+from qe.evaluation.records import Evaluation  # noqa: E402
+
+from .runs import Run, in_order  # noqa: E402
 from .trust import build_trusted  # noqa: E402
 
-WIDTH_KEY = "env.task.make_env.trap.width"
-MOSTLY = 0.5  # a population is "mostly past the wall" from this escaped fraction on
+MOSTLY = 0.5  # a population "mostly" has the outcome from this share on
 TOP = 0.1  # the top tenth of utilities
 
 
@@ -45,135 +47,136 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def trap_width(path: Path) -> float | None:
-    """The run's trap width / reach, from its ``.hydra/config.yaml`` (None: no relative trap)."""
-    value = OmegaConf.select(OmegaConf.load(path / ".hydra" / "config.yaml"), WIDTH_KEY)
-    return None if value is None else float(value)
-
-
-def trapped_top_share(run_path: Path, trusted: tuple[str, ...] = ()) -> list[dict]:
-    """Per saved generation with offspring on both sides of the wall: the trapped offspring's share of
-    the population and of the top tenth of utilities, under the run's own objectives and ranker (rebuilt
-    from the run's config only from the project's classes and ``trusted``, ``qe.analysis.trust``)."""
-    cfg = OmegaConf.load(run_path / ".hydra" / "config.yaml")
+def selection_of(run: Run, trusted: Iterable[str] = ()) -> Selection:
+    """The run's own objectives and ranker, rebuilt from its config (``qe.analysis.trust``)."""
+    cfg = OmegaConf.create(run.config)  # interpolations resolve against the whole config, then are checked
     objectives = {
-        name: build_trusted(node, f"objective.objectives.{name}", trusted)
-        for name, node in cfg.objective.objectives.items()
+        name: build_trusted(cfg.objective.objectives[name], f"objective.objectives.{name}", trusted)
+        for name in cfg.objective.objectives
     }
-    selection = Selection(objectives, build_trusted(cfg.objective.ranker, "objective.ranker", trusted))
-    out = []
-    for snap in sorted((run_path / "population").glob("gen_*.npz")):
-        with np.load(snap) as data:
-            arrays = {k: torch.as_tensor(data[k]) for k in data.files if k != "walls"}
-        escaped = arrays.pop("escaped").bool()
-        if escaped.all() or not escaped.any():
+    return Selection(objectives, build_trusted(cfg.objective.ranker, "objective.ranker", trusted))
+
+
+def fall_back_shares(run: Run, outcome: str, trusted: Iterable[str] = ()) -> list[dict]:
+    """Per saved generation with offspring on both sides of the outcome: the share of the offspring
+    without it in the population and in the top tenth of utilities, under the run's own selection."""
+    selection, out = selection_of(run, trusted), []
+    for generation, arrays in run.populations():
+        arrays = {k: torch.as_tensor(v) for k, v in arrays.items()}
+        flag = arrays.pop(outcome).bool()
+        if flag.all() or not flag.any():
             continue
         ev = Evaluation(
-            indices=torch.arange(escaped.numel()),
+            indices=torch.arange(flag.numel()),
             fitness=arrays.pop("fitness").double(),
             bc=arrays.pop("bc").double(),
-            extras={"escaped": escaped, **arrays},
+            extras={outcome: flag, **arrays},
         )
-        utilities = selection.utilities(ev, int(snap.stem.split("_")[1]))
+        utilities = selection.utilities(ev)
         top = torch.argsort(utilities, descending=True, stable=True)[: max(1, int(TOP * utilities.numel()))]
         out.append(
             {
-                "generation": int(snap.stem.split("_")[1]),
-                "trapped_share": float((~escaped).double().mean()),
-                "trapped_top_share": float((~escaped[top]).double().mean()),
+                "generation": generation,
+                "not_share": float((~flag).double().mean()),
+                "not_top_share": float((~flag[top]).double().mean()),
             }
         )
     return out
 
 
-def sweep_rows(
-    runs_by_width: dict[float, dict[str, list]],
-    label: Callable[[str], str],
-    with_fall_back: bool = True,
-    trusted: tuple[str, ...] = (),
+def outcome_row(runs: list[Run], outcome: str, with_fall_back: bool, trusted: Iterable[str]) -> dict:
+    """The figures of one method at one value of the swept key."""
+    key = f"{outcome}_frac"
+    finals = np.array([r.final[key] for r in runs])
+    ever = [max(x[key] for x in r.rows) >= MOSTLY for r in runs]
+    fell = [e and f < MOSTLY for e, f in zip(ever, finals, strict=True)]
+    k, n = int((finals >= MOSTLY).sum()), len(runs)
+    row = {
+        "method": runs[0].label,
+        "objective": runs[0].method,
+        "runs": n,
+        "runs_mostly": k,
+        "runs_mostly_ci95": list(wilson(k, n)),
+        "final_frac_mean": float(finals.mean()),
+        "final_frac_std": float(finals.std()),
+        "runs_ever_mostly": int(sum(ever)),
+        "runs_fell_back": int(sum(fell)),
+        "fitness_mean": float(np.mean([r.final["fitness_mean"] for r in runs])),
+    }
+    if with_fall_back:
+        shares = [s for r in runs for s in fall_back_shares(r, outcome, trusted) if s["not_share"] < MOSTLY]
+        row["snapshots_mostly"] = len(shares)
+        row["snapshots_not_over_represented"] = sum(s["not_top_share"] > s["not_share"] for s in shares)
+        for name in ("not_share", "not_top_share"):
+            row[f"{name}_mean"] = float(np.mean([s[name] for s in shares])) if shares else None
+    return row
+
+
+def outcome_rows(
+    runs: list[Run], by: str, outcome: str, with_fall_back: bool = True, trusted: Iterable[str] = ()
 ) -> list[dict]:
-    """One row per (width, method): the numbers of the figure and the table."""
+    """One row per (value of ``by``, method), values ascending, methods in the order the runs show them."""
     rows = []
-    for width in sorted(runs_by_width):
-        for method, runs in runs_by_width[width].items():
-            finals = np.array([r.final["escaped_frac"] for r in runs])
-            ever = [max(x["escaped_frac"] for x in r.rows) >= MOSTLY for r in runs]
-            fell = [e and f < MOSTLY for e, f in zip(ever, finals, strict=True)]
-            k, n = int((finals >= MOSTLY).sum()), len(runs)
-            row = {
-                "width_over_reach": width,
-                "objective": method,
-                "method": label(method),
-                "runs": n,
-                "runs_escaped": k,
-                "runs_escaped_ci95": list(wilson(k, n)),
-                "escaped_frac_mean": float(finals.mean()),
-                "escaped_frac_std": float(finals.std()),
-                "runs_ever_mostly_escaped": int(sum(ever)),
-                "runs_fell_back": int(sum(fell)),
-                "fitness_mean": float(np.mean([r.final["fitness_mean"] for r in runs])),
-            }
-            if with_fall_back:
-                shares = [
-                    s for r in runs for s in trapped_top_share(r.path, trusted) if s["trapped_share"] < MOSTLY
-                ]
-                row["majority_out_snapshots"] = len(shares)
-                over = sum(s["trapped_top_share"] > s["trapped_share"] for s in shares)
-                row["trapped_over_represented"] = over
-                for key in ("trapped_share", "trapped_top_share"):
-                    row[f"{key}_mean"] = float(np.mean([s[key] for s in shares])) if shares else None
-            rows.append(row)
+    for value in sorted(in_order(runs, lambda r: r.value(by))):
+        at = [r for r in runs if r.value(by) == value]
+        for method in in_order(at, lambda r: r.method):
+            mine = sorted((r for r in at if r.method == method), key=lambda r: r.seed)
+            rows.append({"value": value, **outcome_row(mine, outcome, with_fall_back, trusted)})
     return rows
 
 
-def sweep_figure(task: str, rows: list[dict], colour: Callable[[str], str | None], out_dir: Path) -> Path:
-    """Per method against width / reach: (a) runs mostly past the wall, (b) mean final escaped fraction."""
+def outcome_figure(task: str, by: str, outcome: str, rows: list[dict], colors: dict, out_dir: Path) -> Path:
+    """Per method against the swept key: (a) runs mostly with the outcome, (b) the mean final share."""
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     for objective in dict.fromkeys(r["objective"] for r in rows):
         mine = [r for r in rows if r["objective"] == objective]
-        method = mine[0]["method"]
-        x = np.array([r["width_over_reach"] for r in mine])
-        frac = np.array([r["runs_escaped"] / r["runs"] for r in mine])
-        lo, hi = np.array([r["runs_escaped_ci95"] for r in mine]).T
-        c = colour(objective)
-        a.errorbar(x, frac, yerr=[frac - lo, hi - frac], color=c, marker="o", capsize=3, label=method)
-        mean = np.array([r["escaped_frac_mean"] for r in mine])
-        std = np.array([r["escaped_frac_std"] for r in mine])
-        b.errorbar(x, mean, yerr=std, color=c, marker="o", capsize=3, label=method)
-    a.set_ylabel("runs ending mostly past the wall (95% Wilson)")
-    b.set_ylabel("final escaped fraction (mean ± std over seeds)")
+        x = np.array([r["value"] for r in mine], dtype=float)
+        frac = np.array([r["runs_mostly"] / r["runs"] for r in mine])
+        lo, hi = np.array([r["runs_mostly_ci95"] for r in mine]).T
+        c, label = colors.get(objective), mine[0]["method"]
+        a.errorbar(x, frac, yerr=[frac - lo, hi - frac], color=c, marker="o", capsize=3, label=label)
+        mean = np.array([r["final_frac_mean"] for r in mine])
+        std = np.array([r["final_frac_std"] for r in mine])
+        b.errorbar(x, mean, yerr=std, color=c, marker="o", capsize=3, label=label)
+    a.set_ylabel(f"runs ending mostly {outcome} (95% Wilson)")
+    b.set_ylabel(f"final {outcome} share (mean ± std over seeds)")
     for ax in (a, b):
-        ax.set_xlabel("trap width / reach")
+        ax.set_xlabel(by)
         ax.set_ylim(-0.05, 1.05)
         ax.legend()
-    fig.suptitle(f"{task}: escape against trap size")
+    fig.suptitle(f"{task}: {outcome} against {by}")
     fig.tight_layout()
-    path = out_dir / f"{task}_trap_law.png"
+    path = out_dir / f"{task}_{outcome}_by_{by.split('.')[-1]}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
-def sweep_table(task: str, rows: list[dict]) -> str:
+def outcome_table(task: str, by: str, outcome: str, rows: list[dict]) -> str:
     head = [
-        "width / reach", "method", "runs mostly escaped (95% CI)", "final escaped fraction",
-        "ever mostly escaped", "fell back", "final fitness",
-        "majority out: trapped share of population / of top 10% (snapshots over-represented)",
+        by, "method", f"runs mostly {outcome} (95% CI)", f"final {outcome} share", f"ever mostly {outcome}",
+        "fell back", "final fitness",
+        f"mostly {outcome}: share without it in the population / in the top 10% (snapshots over-represented)",
     ]  # fmt: skip
-    lines = [f"### {task}: trap-size law", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [
+        f"### {task}: {outcome} against {by}",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     for r in rows:
-        lo, hi = r["runs_escaped_ci95"]
+        lo, hi = r["runs_mostly_ci95"]
         shares = "—"
-        if r.get("trapped_share_mean") is not None:
-            pop, top = r["trapped_share_mean"], r["trapped_top_share_mean"]
-            over, n = r["trapped_over_represented"], r["majority_out_snapshots"]
+        if r.get("not_share_mean") is not None:
+            pop, top = r["not_share_mean"], r["not_top_share_mean"]
+            over, n = r["snapshots_not_over_represented"], r["snapshots_mostly"]
             shares = f"{pop:.2f} / {top:.2f} ({over} of {n})"
         cells = [
-            f"{r['width_over_reach']:.3f}",
+            f"{r['value']:g}" if isinstance(r["value"], int | float) else str(r["value"]),
             r["method"],
-            f"{r['runs_escaped']}/{r['runs']} ({lo:.2f}–{hi:.2f})",
-            f"{r['escaped_frac_mean']:.3f} ± {r['escaped_frac_std']:.3f}",
-            f"{r['runs_ever_mostly_escaped']}/{r['runs']}",
+            f"{r['runs_mostly']}/{r['runs']} ({lo:.2f}–{hi:.2f})",
+            f"{r['final_frac_mean']:.3f} ± {r['final_frac_std']:.3f}",
+            f"{r['runs_ever_mostly']}/{r['runs']}",
             f"{r['runs_fell_back']}/{r['runs']}",
             f"{r['fitness_mean']:.2f}",
             shares,

@@ -1,11 +1,11 @@
 """``python -m qe.analysis.render <run dir or checkpoint.pt>``: a GIF of the run's centre policy μ.
 
 Reads plain values from the run's ``.hydra/config.yaml`` (the env's gymnasium id, the policy's sizes,
-the observation clip) and builds nothing its config names (``qe.analysis.trust``): the env is made by its id, which
-must be registered (the project's ids, or one named by ``--trust``), the policy is this project's MLP, and
-observations are normalised with the checkpoint's statistics. Frames come from pybullet's software
-renderer (no display needed), walls included. Works for the gymnasium-id envs (the PyBullet robots,
-``env=gym``).
+the observation clip) and builds nothing its config names (``qe.analysis.trust``): the env is made by its
+id, which must be registered (the project's ids, or one named by ``--trust``), the policy is this
+project's MLP, and observations are normalised with the checkpoint's statistics. Frames come from
+pybullet's software renderer (no display needed), walls included. Works for the gymnasium-id envs (the
+PyBullet robots, ``env=gym``).
 """
 
 from __future__ import annotations
@@ -22,11 +22,11 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 import envs  # noqa: F401  (registers the gymnasium ids)
-from qe.algorithm.meta import best_center
 from qe.evaluation.obs_norm import ObsNormalizer
 from qe.evaluation.policy import MLPPolicy, one_blas_thread
-from qe.run.trainer import task_state
-from qe.analysis.trust import UntrustedConfig, plain
+from qe.run.trainer import FORMAT
+
+from .trust import UntrustedConfig, plain
 
 
 def locate(path: Path) -> tuple[Path, Path]:
@@ -62,7 +62,11 @@ def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int) -> tuple:
     the run's observation normaliser with the checkpoint's statistics."""
     sizes = plain(OmegaConf.select(cfg, "env.task.policy", default={})) or {}
     policy = MLPPolicy(obs_dim, act_dim, **{k: sizes[k] for k in ("hidden", "activation") if k in sizes})
-    center = best_center(state)
+    if state.get("format") != FORMAT:
+        raise SystemExit(
+            f"error: the checkpoint is of format {state.get('format', 1)}; this version reads {FORMAT}"
+        )
+    center = state["strategy"]["center"]
     if center.numel() != policy.num_params:
         raise SystemExit(
             f"error: the checkpoint's centre has {center.numel()} parameters, but the config's policy "
@@ -72,7 +76,7 @@ def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int) -> tuple:
     bound.load(np.arange(1), center[None])
     norm_cfg = plain(OmegaConf.select(cfg, "obs_norm", default={})) or {}
     norm = ObsNormalizer(obs_dim, **{k: float(norm_cfg[k]) for k in ("clip", "min_var") if k in norm_cfg})
-    norm.load_state_dict(task_state(state)["obs_norm"])
+    norm.load_state_dict(state["task"]["obs_norm"])
     return bound, norm
 
 

@@ -3,56 +3,25 @@
 A run directory is data that researchers exchange, and its ``.hydra/config.yaml`` is no more trusted
 than any file from the network: Hydra's ``instantiate`` calls whatever ``_target_`` a node names, so a
 node such as ``_target_: torch.load`` on decoded bytes would run code. Readers of finished runs
-(``qe.analysis.report``, ``qe.analysis.render``) read plain values where they can; where they must rebuild a part (a run's
-objectives and ranker), every ``_target_`` in its node must be one of the project's own, those its config
-files name, or one the user names on the command line (``--trust``). Anything else is refused in one line.
+(``qe.analysis.report``, ``qe.analysis.render``) read plain values where they can; where they must rebuild
+a part (a run's objectives and ranker), every ``_target_`` in its node must be one of the project's own,
+those its config files name, or one the user names on the command line (``--trust``). Anything else is
+refused in one line.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
-from functools import cache
-from importlib.resources import files
+from collections.abc import Iterable
 from typing import Any
 
 from hydra.utils import instantiate
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from qe.run.config import conf_targets, targets
+
 
 class UntrustedConfig(ValueError):
     """A config node names a ``_target_`` that is neither the project's nor one the user trusts."""
-
-
-def _yaml_files(folder) -> Iterator:
-    for entry in folder.iterdir():
-        if entry.is_dir():
-            yield from _yaml_files(entry)
-        elif entry.name.endswith(".yaml"):
-            yield entry
-
-
-def targets(node: Any, where: str = "") -> Iterator[tuple[str, str]]:
-    """(dotted key, target) for every ``_target_`` in a plain config tree (dicts and lists)."""
-    if isinstance(node, dict):
-        for key, value in node.items():
-            path = f"{where}.{key}" if where else str(key)
-            if key == "_target_":
-                yield path, str(value)
-            else:
-                yield from targets(value, path)
-    elif isinstance(node, list | tuple):
-        for i, value in enumerate(node):
-            yield from targets(value, f"{where}[{i}]")
-
-
-@cache
-def project_targets() -> frozenset[str]:
-    """Every ``_target_`` the project's own config files (``conf/``) name."""
-    found = set()
-    for path in _yaml_files(files("conf")):
-        raw = OmegaConf.to_container(OmegaConf.create(path.read_text()), resolve=False)
-        found.update(t for _, t in targets(raw))
-    return frozenset(found)
 
 
 def plain(node: Any) -> Any:
@@ -64,7 +33,7 @@ def plain(node: Any) -> Any:
 def check_trusted(node: Any, where: str, trusted: Iterable[str] = ()) -> None:
     """Refuse (``UntrustedConfig``) a plain node any of whose ``_target_`` is neither the project's
     nor in ``trusted``; reads the node only."""
-    allowed = project_targets() | set(trusted)
+    allowed = set(conf_targets()) | set(trusted)
     for key, target in targets(node, where):
         if target not in allowed:
             raise UntrustedConfig(

@@ -53,11 +53,11 @@ def main(argv: list[str] | None = None) -> dict:
         archive = torch.randn(n, args.dim, generator=gen, dtype=torch.float64)
         novelty = Novelty(k=10, archive_add="none")
         novelty.add(archive)
-        ours = novelty.novelty(bc=bc)
+        ours = novelty(fitness=bc[:, 0], bc=bc)
         ref = torch_novelty(bc, archive, 10)
         if not torch.allclose(ours, ref, atol=1e-9):
             raise SystemExit(f"novelty differs from the brute force by {float((ours - ref).abs().max())}")
-        tree_s = best_time(lambda nov=novelty: nov.novelty(bc=bc), args.rounds)
+        tree_s = best_time(lambda nov=novelty: nov(fitness=bc[:, 0], bc=bc), args.rounds)
         torch_s = best_time(lambda a=archive: torch_novelty(bc, a, 10), args.rounds)
         print(f"{n:10d} {tree_s:11.3f} {torch_s:9.3f} {torch_s / tree_s:7.1f}")
         result[f"kdtree_s_{n}"] = round(tree_s, 4)

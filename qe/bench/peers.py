@@ -22,8 +22,8 @@ import torch
 from hydra import compose, initialize_config_module
 
 from qe.bench.throughput import bare_rate
-from qe.run.cli import train
 from qe.evaluation.policy import MLPPolicy
+from qe.run.launch import train
 
 ENV_ID = "qe/Ant-v0"
 
@@ -41,7 +41,7 @@ def initial_policy() -> tuple[MLPPolicy, torch.Tensor]:
     probe = make_ant()
     obs_dim, act_dim = probe.observation_space.shape[0], probe.action_space.shape[0]
     probe.close()
-    policy = MLPPolicy(obs_dim, act_dim, hidden=(256, 256))
+    policy = MLPPolicy(obs_dim, act_dim, hidden=(256, 256), activation="tanh")
     return policy, policy.init_params(torch.Generator().manual_seed(0))
 
 

@@ -33,15 +33,15 @@ from hydra import compose, initialize_config_module
 
 from envs.bullet import WalkerEnv
 from objectives import Fitness, VarianceEvolvability
-from qe.run.cli import train
-from qe.algorithm.es import MirroredES
 from qe.algorithm.noise import NoiseTable
+from qe.algorithm.open_es import OpenES
 from qe.algorithm.rankers import NSGA2Ranker
-from qe.seeding import RECORD_STREAM, episode_seeds, generator
 from qe.algorithm.selection import Selection
-from qe.evaluation.tasks import Evaluation
+from qe.evaluation.records import Evaluation
 from qe.evaluation.tasks.gym import BatchedGymEnv
+from qe.run.launch import train
 from qe.run.trainer import population_metrics
+from qe.seeding import RECORD_STREAM, episode_seeds, generator
 
 
 class RecordingGymEnv(BatchedGymEnv):
@@ -170,20 +170,22 @@ def paper_update_seconds(repeats: int = 3) -> dict:
     torch.set_num_threads(1)
     p, d = 10_000, 82_193
     noise = NoiseTable(10_000_000, seed=42)
-    es = MirroredES(noise, p, 0.02)
-    center = torch.zeros(d)
-    opt = torch.optim.Adam([center], lr=0.01, weight_decay=0.005)
-    selection = Selection({"fitness": Fitness(), "evolvability": VarianceEvolvability()}, NSGA2Ranker())
+
+    def adam(params):
+        return torch.optim.Adam(params, lr=0.01, weight_decay=0.005)
+
+    es = OpenES(p, 0.02, True, 5, 0, noise, adam, lambda generator: torch.zeros(d))
+    objectives = {"fitness": Fitness(), "evolvability": VarianceEvolvability(centered_bc_ranks=False)}
+    selection = Selection(objectives, NSGA2Ranker(normalization="population"))
     best = float("inf")
     for g in range(repeats):
         fitness, bc = torch.randn(p, dtype=torch.float64), torch.randn(p, 2, dtype=torch.float64)
         t0 = time.perf_counter()
-        off = es.ask(center, 0, g)
+        off = es.ask(g)
         episode_seeds(0, g, torch.arange(p))
         torch.rand(p, generator=generator(0, g, RECORD_STREAM))
         ev = Evaluation(indices=torch.arange(p), fitness=fitness, bc=bc)
-        grad = es.gradient(off, selection.utilities(ev, g))
-        es.step(opt, center, grad)
+        es.tell(off, selection.utilities(ev))
         population_metrics(ev)
         best = min(best, time.perf_counter() - t0)
     return {"update_s_paper": best, "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}

@@ -49,22 +49,21 @@ def plain(cfg: DictConfig, path: str, cls):
 def settings(cfg: DictConfig) -> tuple[Launch, Outputs, Method]:
     """The run's own settings, checked before anything is built."""
     check_top_level(cfg)
+    output, method = plain(cfg, "output", Outputs), plain(cfg, "objective", Method)
     keys = ("workers", "worker_timeout_s", "resume", "portable")
     try:
         launch = Launch(**{k: cfg[k] for k in keys})
-        check_loop(cfg.generations, cfg.output.population_every, cfg.progress)
+        check_loop(cfg.generations, output.population_every, cfg.progress)
     except ValueError as err:
         raise ConfigError(str(err)) from err
-    return launch, plain(cfg, "output", Outputs), plain(cfg, "objective", Method)
+    return launch, output, method
 
 
 def build(cfg: DictConfig, processes: int = 1) -> RunParts:
     """The parts of the run described by ``cfg``, refusing one whose ``processes`` on this machine would
     not fit in its memory (``qe.run.budget``)."""
     launch, output, method = settings(cfg)
-    objectives = {
-        name: build_node(cfg, f"objective.objectives.{name}") for name in cfg.objective.objectives
-    }
+    objectives = {name: build_node(cfg, f"objective.objectives.{name}") for name in cfg.objective.objectives}
     ranker = build_node(cfg, "objective.ranker")
     try:
         selection = Selection(objectives, ranker)

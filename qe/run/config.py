@@ -134,7 +134,9 @@ def named(cfg: DictConfig, path: str, cls, error: Exception) -> ConfigError:
         return ConfigError(f"{key}{text[len(found.group(1)) :]}")
     if isinstance(error, ValueError | TypeError):
         return ConfigError(f"{path}: {text}")
-    return ConfigError(f"{path}: building {getattr(cls, '__name__', cls)} raised {type(error).__name__}: {text}")
+    return ConfigError(
+        f"{path}: building {getattr(cls, '__name__', cls)} raised {type(error).__name__}: {text}"
+    )
 
 
 def locate(cfg: DictConfig, path: str) -> Any:

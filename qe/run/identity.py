@@ -8,6 +8,7 @@ that differs in any of it would mix two runs in one directory.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -49,10 +50,23 @@ def resumable(key: str) -> bool:
     return any(key == r or key.startswith(r + ".") for r in RESUMABLE)
 
 
+def references(cfg: DictConfig) -> list[str]:
+    """The keys whose value is another key's, by interpolation (``strategy.population: ${population}``):
+    each is that key's value again, so the identity names only the key it refers to."""
+    return [k for k, v in flatten(OmegaConf.to_container(cfg, resolve=False)).items() if is_reference(v)]
+
+
+def is_reference(value: Any) -> bool:
+    return isinstance(value, str) and re.fullmatch(r"\$\{\.*[\w.]+\}", value) is not None
+
+
 def run_identity(cfg: DictConfig) -> dict[str, Any]:
-    """The resolved config's leaves that define the run, as {dotted key: value}."""
+    """The resolved config's leaves that define the run, as {dotted key: value} (references to other
+    keys left out: the key they refer to is there)."""
     leaves = flatten(OmegaConf.to_container(cfg, resolve=True))
-    return {k: v for k, v in sorted(leaves.items()) if not resumable(k)}
+    refs = references(cfg)
+    kept = {k: v for k, v in leaves.items() if not any(k == r or k.startswith(r + ".") for r in refs)}
+    return {k: v for k, v in sorted(kept.items()) if not resumable(k)}
 
 
 def rank_identity(cfg: DictConfig) -> dict[str, Any]:

@@ -209,7 +209,9 @@ def log_resume(outputs: RunOutputs, state: dict, generations: int) -> None:
     log = logging.getLogger("qe")
     log.info("resuming from %s at generation %d", outputs.loaded_from, state["generation"])
     if generations == state["generation"]:
-        log.info("the run in %s is complete: its checkpoint holds all %d generations", outputs.dir, generations)
+        log.info(
+            "the run in %s is complete: its checkpoint holds all %d generations", outputs.dir, generations
+        )
 
 
 def _train_torchrun(

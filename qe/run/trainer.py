@@ -169,8 +169,10 @@ class Trainer:
         if self.outputs is not None:
             self.outputs.append_metrics(gen.row)
             if gen.snapshot:
-                self.outputs.save_population(gen.index, {"fitness": gen.evaluation.fitness,
-                                                         "bc": gen.evaluation.bc, **gen.evaluation.extras})
+                self.outputs.save_population(
+                    gen.index,
+                    {"fitness": gen.evaluation.fitness, "bc": gen.evaluation.bc, **gen.evaluation.extras},
+                )
         self.logger.update(gen)
         if self.outputs is not None:
             self.outputs.save_checkpoint(self.state_dict())
@@ -182,7 +184,9 @@ class Trainer:
         # killed mid-run leaves behind for the resource tracker to warn about at the run's end.
         bar = None
         if self.progress and self.is_main:
-            bar = tqdm(total=self.generations, initial=self.generation, desc="generations", dynamic_ncols=True)
+            bar = tqdm(
+                total=self.generations, initial=self.generation, desc="generations", dynamic_ncols=True
+            )
         while self.generation < self.generations:
             stopping.check()
             row = self.step()
@@ -227,5 +231,9 @@ class Trainer:
         self.task.load_state_dict(state["task"])
         self.selection.load_state_dict(state["selection"])
         self.logger.load_state_dict(state["logger"])
-        self.generation, self.env_steps, self.wall_s = state["generation"], state["env_steps"], state["wall_s"]
+        self.generation, self.env_steps, self.wall_s = (
+            state["generation"],
+            state["env_steps"],
+            state["wall_s"],
+        )
         self.rows = list(state["metrics"])

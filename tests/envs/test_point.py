@@ -9,9 +9,11 @@ from tensordict import TensorDict
 import envs  # noqa: F401
 from envs import PointEnv, PointWorld, TrapShape
 from qe.evaluation.policy import MLPPolicy
+from qe.evaluation.records import Jobs, assemble
 from qe.evaluation.rollout import stream_episodes
-from qe.evaluation.tasks import EnvTask, Jobs, assemble, make_gym_env, make_torchrl_gym_env
+from qe.evaluation.tasks import make_gym_env, make_torchrl_gym_env
 from qe.evaluation.work import LocalWork
+from tests.builders import env_task, paper_trap, point_robot
 
 
 def run(env, actions):
@@ -22,6 +24,7 @@ def run(env, actions):
     return td
 
 
+HUMANOID = {"opening": 2.5 / 35, "depth": 3.0 / 35, "width": 3.0 / 35}  # Conti et al.'s trap, exactly
 WIDE = TrapShape(opening=0.1, depth=0.3, width=0.7)  # the earlier point robot's trap, for a 10 m reach
 VELOCITY = {"dynamics": "velocity", "max_steps": 100}
 
@@ -42,23 +45,23 @@ def drive(env, headings, steps):
 
 
 def test_trap_shape_is_the_humanoid_trap_in_units_of_the_reach():
-    world = PointWorld(trap=TrapShape())
+    world = PointWorld(**point_robot(trap=TrapShape(**HUMANOID)))
     assert world.reach == pytest.approx(35.0)
     trap = world.trap
     assert (trap.opening_x, trap.depth, trap.half_width) == pytest.approx((2.5, 3.0, 1.5))
     assert trap.front_x == pytest.approx(5.5) and trap.thickness == 0.2
-    wide = PointWorld(max_steps=100, trap=WIDE).trap
+    wide = PointWorld(**point_robot(max_steps=100, trap=WIDE)).trap
     assert (wide.opening_x, wide.depth, wide.half_width) == pytest.approx((1.0, 3.0, 3.5))
 
 
 @pytest.mark.parametrize("bad", [{"width": 0.0}, {"depth": -1.0}, {"opening": float("nan")}])
 def test_trap_shape_rejects_non_positive_fractions(bad):
     with pytest.raises(ValueError, match="positive fraction of the reach"):
-        TrapShape(**bad)
+        TrapShape(**{**HUMANOID, **bad})
 
 
 def test_unicycle_starts_at_rest_facing_x_and_accelerates_within_bounds():
-    env = PointEnv(2, max_steps=30)
+    env = PointEnv(2, **point_robot(max_steps=30))
     td = env.reset()
     assert torch.equal(td["bc"], torch.zeros(2, 2))
     assert torch.equal(td["observation"], torch.tensor([[0.0, 1.0, 0.0, 0.0, 0.0]] * 2))
@@ -72,7 +75,7 @@ def test_unicycle_starts_at_rest_facing_x_and_accelerates_within_bounds():
 
 
 def test_unicycle_cannot_reverse_and_turns_at_a_bounded_rate():
-    env = PointEnv(1, max_steps=20)
+    env = PointEnv(1, **point_robot(max_steps=20))
     td = env.reset()
     for _ in range(20):
         td["action"] = torch.tensor([[-1.0, 3.0]])  # brake (at rest: stays) and steer hard
@@ -85,7 +88,7 @@ def test_unicycle_cannot_reverse_and_turns_at_a_bounded_rate():
 
 def test_unicycle_observation_holds_no_position_and_no_clock():
     """Two robots at different places and times, with the same heading, speed and last move, see the same."""
-    env = PointEnv(2, max_steps=100)
+    env = PointEnv(2, **point_robot(max_steps=100))
     td = env.reset()
     for t in range(60):
         td["action"] = torch.tensor([[1.0, 0.0], [1.0 if t >= 20 else 0.0, 0.0]])
@@ -95,7 +98,7 @@ def test_unicycle_observation_holds_no_position_and_no_clock():
 
 
 def test_unicycle_is_trapped_going_straight_and_escapes_by_a_detour():
-    env = PointEnv(4, trap=TrapShape())
+    env = PointEnv(4, **point_robot(trap=paper_trap()))
     td = drive(env, torch.tensor([0.0, 0.7, -0.7, 0.3]), 350)
     face = env.world.trap.front_x - env.world.trap.thickness / 2
     assert float(td["fitness"][0]) == pytest.approx(face + 0.5 * 0.1)  # pinned, pressing at top speed
@@ -108,7 +111,7 @@ def test_unicycle_is_trapped_going_straight_and_escapes_by_a_detour():
 
 
 def test_walls_stop_at_the_first_face_entered():
-    world = PointWorld(trap=TrapShape())
+    world = PointWorld(**point_robot(trap=TrapShape(**HUMANOID)))
     pos = torch.tensor([[5.35, 0.0], [5.35, 1.35], [2.45, 1.5], [5.7, 0.0]])
     delta = torch.tensor([[0.1, 0.0], [0.1, 0.0], [0.1, 0.0], [-0.1, 0.0]])
     new, blocked = world.collide(pos, delta)
@@ -117,7 +120,7 @@ def test_walls_stop_at_the_first_face_entered():
 
 
 def test_velocity_robot_moves_at_speed_and_reports_fitness_and_bc():
-    env = PointEnv(2, max_steps=10, speed=0.1, dynamics="velocity")
+    env = PointEnv(2, **point_robot(max_steps=10, speed=0.1, dynamics="velocity"))
     td = run(env, [torch.tensor([[1.0, 0.0], [3.0, 4.0]])] * 10)
     assert torch.allclose(
         td["bc"], torch.tensor([[1.0, 0.0], [0.6, 0.8]]), atol=1e-5
@@ -127,13 +130,13 @@ def test_velocity_robot_moves_at_speed_and_reports_fitness_and_bc():
 
 
 def test_frozen_after_the_episode_ends():
-    env = PointEnv(1, max_steps=3, dynamics="velocity")
+    env = PointEnv(1, **point_robot(max_steps=3, dynamics="velocity"))
     td = run(env, [torch.tensor([[1.0, 0.0]])] * 6)
     assert float(td["bc"][0, 0]) == pytest.approx(0.3)
 
 
 def test_trap_wall_stops_a_robot_driven_into_it_and_walls_slide():
-    env = PointEnv(3, trap=WIDE, compliance=0.0, **VELOCITY)
+    env = PointEnv(3, **point_robot(trap=WIDE, compliance=0.0, **VELOCITY))
     trap = env.world.trap
     td = run(env, [torch.tensor([[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])] * 100)
     face = trap.front_x - trap.thickness / 2
@@ -145,7 +148,7 @@ def test_trap_wall_stops_a_robot_driven_into_it_and_walls_slide():
 
 
 def test_compliant_wall_grades_how_hard_a_pinned_robot_pushes():
-    env = PointEnv(2, trap=WIDE, compliance=0.5, **VELOCITY)
+    env = PointEnv(2, **point_robot(trap=WIDE, compliance=0.5, **VELOCITY))
     front = env.world.trap.front_x
     td = run(env, [torch.tensor([[1.0, 0.0], [0.5, 0.0]])] * 100)
     assert float(td["fitness"][0]) > float(td["fitness"][1]) > front - 0.1
@@ -153,7 +156,7 @@ def test_compliant_wall_grades_how_hard_a_pinned_robot_pushes():
 
 
 def test_velocity_robot_escapes_by_a_detour():
-    env = PointEnv(1, trap=WIDE, **VELOCITY)
+    env = PointEnv(1, **point_robot(trap=WIDE, **VELOCITY))
     up = [torch.tensor([[0.0, 1.0]])] * 40
     forward = [torch.tensor([[1.0, 0.0]])] * 60
     td = run(env, up + forward)
@@ -162,7 +165,7 @@ def test_velocity_robot_escapes_by_a_detour():
 
 @pytest.mark.parametrize("dynamics", ["unicycle", "velocity"])
 def test_directional_variant_draws_all_eight_directions_from_episode_seeds(dynamics):
-    env = PointEnv(200, max_steps=5, directional=True, dynamics=dynamics)
+    env = PointEnv(200, **point_robot(max_steps=5, directional=True, dynamics=dynamics))
     td = env.reset(TensorDict({"episode_seed": torch.arange(200)}, batch_size=[200]))
     dirs = td["observation"][:, -2:]
     angles = torch.round(torch.rad2deg(torch.atan2(dirs[:, 1], dirs[:, 0])) % 360).long()
@@ -174,13 +177,13 @@ def test_directional_variant_draws_all_eight_directions_from_episode_seeds(dynam
 
 def test_world_rejects_a_speed_that_could_tunnel_and_unknown_dynamics():
     with pytest.raises(ValueError, match="below the wall thickness"):
-        PointWorld(speed=0.5, trap=TrapShape())
+        PointWorld(**point_robot(speed=0.5, trap=paper_trap()))
     with pytest.raises(ValueError, match="dynamics='car'; choose one of"):
-        PointWorld(dynamics="car")
+        PointWorld(**point_robot(dynamics="car"))
 
 
 def test_partial_reset_restarts_only_the_chosen_robots():
-    env = PointEnv(2, max_steps=50)
+    env = PointEnv(2, **point_robot(max_steps=50))
     drive(env, torch.tensor([0.5, 0.5]), 20)
     before = env._state.pos.clone()
     reset = env.reset(TensorDict({"_reset": torch.tensor([[True], [False]])}, batch_size=[2]))
@@ -192,7 +195,7 @@ def test_partial_reset_restarts_only_the_chosen_robots():
 @pytest.mark.parametrize(
     "env_id, kwargs",
     [
-        ("qe/DeceptivePoint-v0", {"trap": TrapShape()}),
+        ("qe/DeceptivePoint-v0", {"trap": paper_trap()}),
         ("qe/DirectionalPoint-v0", {"directional": True}),
     ],
 )
@@ -200,15 +203,15 @@ def test_gymnasium_env_through_torchrl_matches_the_batched_env(env_id, kwargs):
     keys = ["escaped"] if "trap" in kwargs else []
     info_keys = ["fitness", "bc", *keys]
     policy = {"hidden": [16]}
-    batched = EnvTask(functools.partial(PointEnv, **kwargs), policy, 350, 4, extra_keys=keys)
-    single = EnvTask(
+    batched = env_task(functools.partial(PointEnv, **point_robot(**kwargs)), policy, 350, 4, extra_keys=keys)
+    single = env_task(
         functools.partial(make_torchrl_gym_env, env_id=env_id, info_keys=info_keys),
         policy,
         1000,
         1,
         extra_keys=keys,
     )
-    ours = EnvTask(
+    ours = env_task(
         functools.partial(make_gym_env, env_id=env_id, info_keys=info_keys), policy, 1000, 4, extra_keys=keys
     )
     params = torch.stack([batched.init_params(torch.Generator().manual_seed(i)) for i in range(6)]) * 3
@@ -229,8 +232,8 @@ def test_gymnasium_env_through_torchrl_matches_the_batched_env(env_id, kwargs):
 
 
 def test_stream_records_only_chosen_episodes_and_refills_slots():
-    env = PointEnv(3, max_steps=10, dynamics="velocity")
-    pol = MLPPolicy(3, 2, hidden=(4,))
+    env = PointEnv(3, **point_robot(max_steps=10, dynamics="velocity"))
+    pol = MLPPolicy(3, 2, hidden=(4,), activation="tanh")
     record = torch.tensor([True, False, False, True, False, False, True])
     jobs = Jobs(7, lambda idx: torch.zeros(idx.numel(), pol.num_params), torch.arange(7), record)
     out = stream_episodes(env, pol, jobs, LocalWork(7), torch.zeros(3), torch.ones(3), 5.0, 10)
@@ -244,8 +247,8 @@ def test_stream_records_only_chosen_episodes_and_refills_slots():
 
 def test_slot_count_changes_nothing_but_speed():
     """Episodes are the same bit for bit whatever the number of robots stepped together."""
-    make = functools.partial(PointEnv, trap=TrapShape())
-    tasks = [EnvTask(make, {"hidden": [8, 8]}, 350, k, extra_keys=["escaped"]) for k in (3, 7, 20)]
+    make = functools.partial(PointEnv, **point_robot(trap=paper_trap()))
+    tasks = [env_task(make, {"hidden": [8, 8]}, 350, k, extra_keys=["escaped"]) for k in (3, 7, 20)]
     gen = torch.Generator().manual_seed(1)
     params = torch.stack([tasks[0].init_params(gen) * 20 for _ in range(20)])
     jobs = Jobs(20, lambda idx: params[idx], torch.arange(20), torch.zeros(20, dtype=torch.bool))

@@ -12,7 +12,7 @@ def test_fitness_is_the_fitness():
 
 def test_variance_evolvability_mean_is_the_bc_covariance_trace():
     bc = torch.randn(500, 3, dtype=torch.float64) * torch.tensor([1.0, 2.0, 0.5], dtype=torch.float64)
-    evo = VarianceEvolvability()(fitness=torch.zeros(500), bc=bc)
+    evo = VarianceEvolvability(centered_bc_ranks=False)(fitness=torch.zeros(500), bc=bc)
     trace = torch.trace(torch.cov(bc.T, correction=0))
     assert evo.shape == (500,)
     assert float(evo.mean()) == pytest.approx(float(trace), rel=1e-10)
@@ -47,10 +47,10 @@ def test_entropy_weights_favour_isolated_behaviours():
         torch.cat([torch.zeros(20, 2), torch.tensor([[5.0, 5.0]])]).double()
         + 1e-3 * torch.randn(21, 2).double()
     )
-    w = EntropyEvolvability()(fitness=torch.zeros(21), bc=bc)
+    w = EntropyEvolvability(bandwidth=1.0)(fitness=torch.zeros(21), bc=bc)
     assert int(w.argmax()) == 20
 
 
 def test_entropy_bandwidth_must_be_positive():
-    with pytest.raises(ValueError, match="bandwidth must be > 0, got 0"):
+    with pytest.raises(ValueError, match="bandwidth=0 is not allowed; it must be a finite number > 0"):
         EntropyEvolvability(bandwidth=0)

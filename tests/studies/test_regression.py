@@ -23,7 +23,7 @@ in the digits given). Asserted with a margin of 4× or more except where said:
 
 import pytest
 
-from qe.run.cli import train
+from qe.run.launch import train
 
 
 def run(compose_cfg, tmp_path, objective, seed, generations):

@@ -1,4 +1,5 @@
-"""Experiment trackers (parts that record, ``qe.run.loggers.base``): ``LocalLogger`` (the run directory only) and ``WandbLogger`` (Weights & Biases)."""
+"""Experiment trackers, parts that record (``qe.run.loggers.base``): ``LocalLogger`` (the run directory
+only) and ``WandbLogger`` (Weights & Biases)."""
 
 from .base import GuardedLogger, Logger, LoggerError
 from .local import LocalLogger

@@ -109,7 +109,9 @@ class WandbLogger(Logger):
         bc = gen.evaluation.bc.numpy()
         if gen.snapshot and bc.ndim == 2 and bc.shape[1] == 2:
             path = self.dir / "histograms" / f"gen_{gen.index:05d}.png"
-            final_position_histogram(bc, path, self.geometry, title=f"{self.name or ''}, generation {gen.index}")
+            final_position_histogram(
+                bc, path, self.geometry, title=f"{self.name or ''}, generation {gen.index}"
+            )
             self._image("final_positions", path, gen.index)
 
     def _image(self, key: str, path: Path, step: int) -> None:

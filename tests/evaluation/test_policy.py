@@ -1,0 +1,92 @@
+import numpy as np
+import pytest
+import threadpoolctl
+import torch
+
+from qe.evaluation.policy import MLPPolicy, aligned, stacked
+
+
+@pytest.mark.parametrize(
+    "obs, act, count", [(28, 8, 75_272), (44, 17, 81_681), (30, 8, 75_784), (46, 17, 82_193)]
+)
+def test_paper_parameter_counts(obs, act, count):
+    assert MLPPolicy(obs, act, hidden=(256, 256), activation="tanh").num_params == count
+
+
+def test_batched_forward_equals_torch_modules():
+    pol = MLPPolicy(5, 3, hidden=(16, 8), activation="tanh")
+    gens = [torch.Generator().manual_seed(i) for i in range(4)]
+    params = torch.stack([pol.init_params(g) for g in gens])
+    obs = torch.randn(4, 5)
+    out = pol(params, obs)
+    for k in range(4):
+        net = torch.nn.Sequential(
+            torch.nn.Linear(5, 16),
+            torch.nn.Tanh(),
+            torch.nn.Linear(16, 8),
+            torch.nn.Tanh(),
+            torch.nn.Linear(8, 3),
+        )
+        linears = [m for m in net if isinstance(m, torch.nn.Linear)]
+        with torch.no_grad():
+            for lin, (w_off, n_in, n_out, b_off) in zip(linears, pol.layers, strict=True):
+                lin.weight.copy_(params[k, w_off:b_off].reshape(n_in, n_out).T)  # stored in × out
+                lin.bias.copy_(params[k, b_off : b_off + n_out])
+        assert torch.allclose(out[k], net(obs[k]), atol=1e-6)
+
+
+def test_unknown_activation():
+    with pytest.raises(ValueError, match="'gelu'"):
+        MLPPolicy(3, 2, activation="gelu", hidden=(256, 256))
+
+
+@pytest.mark.parametrize("activation", ["tanh", "relu"])
+@pytest.mark.parametrize("k", [1, 3, 16])
+def test_bound_policy_gives_forward_bit_for_bit_and_takes_new_jobs_in_place(activation, k):
+    pol = MLPPolicy(7, 3, hidden=(16, 8), activation=activation)
+    g = torch.Generator().manual_seed(k)
+    params = torch.randn(k, pol.num_params, generator=g)
+    obs = torch.randn(k, 7, generator=g)
+    bound = pol.bind(k)
+    bound.load(np.arange(k), params)
+    assert torch.equal(bound(obs), pol(params, obs))
+    params[k - 1] = torch.randn(pol.num_params, generator=g)  # a slot takes a new job
+    bound.load(np.array([k - 1]), params[k - 1 :])
+    bound.input[...] = obs.numpy()
+    assert torch.equal(bound.step(), pol(params, obs))
+    assert bound.step().data_ptr() == bound.actions.data_ptr()  # written into the same buffer
+
+
+SHAPES = [(28, 8, (256, 256)), (44, 17, (256, 256)), (5, 3, (7, 9))]
+
+
+@pytest.mark.parametrize("obs_dim, act_dim, hidden", SHAPES)
+def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count_or_blas_threads(obs_dim, act_dim, hidden):
+    """The paper's 2 × 256 networks (and one whose slots need padding to align): episodes must not depend
+    on K, the slot or the machine's cores."""
+    pol = MLPPolicy(obs_dim, act_dim, hidden=hidden, activation="tanh")
+    theta = pol.init_params(torch.Generator().manual_seed(0))
+    obs = torch.randn(obs_dim, generator=torch.Generator().manual_seed(1))
+    alone = pol(theta[None], obs[None])[0]
+    for k in (2, 3, 5, 64):
+        others = torch.randn(k, pol.num_params, generator=torch.Generator().manual_seed(k))
+        for slot in range(k):
+            params = others.clone()
+            params[slot] = theta
+            observations = torch.randn(k, obs_dim)
+            observations[slot] = obs
+            with threadpoolctl.threadpool_limits(2, user_api="blas"):  # forward holds BLAS to one thread
+                assert torch.equal(pol(params, observations)[slot], alone)
+
+
+def test_aligned_buffers_start_on_64_bytes():
+    for shape in [(1,), (7,), (28, 256), (3, 17)]:
+        array = aligned(shape, np.dtype(np.float32))
+        assert array.shape == shape and array.flags.c_contiguous and array.ctypes.data % 64 == 0
+        assert not array.any()
+    for rows, cols in [(5, 3), (28, 256), (256, 17)]:
+        matrices = stacked(4, rows, cols, np.dtype(np.float32))
+        assert matrices.shape == (4, rows, cols) and not matrices.any()
+        assert all(matrices[slot].ctypes.data % 64 == 0 for slot in range(4))
+        matrices[1] = 1.0  # a view: writing a slot leaves the others as they were
+        assert matrices[1].all() and not matrices[0].any() and not matrices[2].any()

@@ -1,0 +1,154 @@
+"""Small real runs: every method on every point variant, reproducibility, outputs, the CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from qe.run.launch import train
+from qe.run.trainer import TIMING_KEYS
+from qe.seeding import INIT_STREAM, generator
+from tests.conftest import FAST, OTHER_METHODS, POINT_ENVS, POINT_FAST, run_cli
+
+REQUIRED = {
+    "generation",
+    "fitness_mean",
+    "fitness_max",
+    "evolvability",
+    "bc_mean",
+    "center_fitness",
+    "env_steps",
+    "wall_s",
+    "steps_per_s",
+}
+
+
+def strip_timing(rows):
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
+
+
+@pytest.mark.parametrize("env", POINT_ENVS)
+@pytest.mark.parametrize("objective", OTHER_METHODS)
+def test_each_method_runs_on_each_point_variant(compose_cfg, tmp_path, objective, env):
+    cfg = compose_cfg(f"objective={objective}", f"env={env}", *POINT_FAST, "output.histogram=false")
+    trainer = train(cfg, str(tmp_path))
+    rows = trainer.outputs.read_metrics()
+    assert [r["generation"] for r in rows] == [0, 1, 2]
+    for r in rows:
+        assert REQUIRED <= set(r)
+        assert all(math.isfinite(v) for v in r.values() if isinstance(v, float))
+    assert ("escaped_frac" in rows[-1]) == (env == "deceptive_point")
+    assert rows[-1]["env_steps"] == 3 * (64 + 2) * trainer.task.max_steps
+    theta0 = trainer.task.init_params(generator(0, 0, INIT_STREAM))  # the run's actual θ0 (seed 0)
+    assert not torch.equal(trainer.strategy.center, theta0)
+
+
+def test_same_seed_same_metrics_other_seed_other_metrics(compose_cfg, tmp_path):
+    def once(name, seed):
+        cfg = compose_cfg(
+            "objective=quality_evolvability", *POINT_FAST, f"seed={seed}", "output.histogram=false"
+        )
+        t = train(cfg, str(tmp_path / name))
+        return strip_timing(t.outputs.read_metrics()), t.strategy.center.clone()
+
+    (m1, c1), (m2, c2), (m3, c3) = once("a", 0), once("b", 0), once("c", 1)
+    assert m1 == m2 and torch.equal(c1, c2)
+    assert m1 != m3 and not torch.equal(c1, c3)
+
+
+def test_resume_continues_exactly(compose_cfg, tmp_path):
+    full = train(
+        compose_cfg("objective=es", *FAST, "generations=4", "output.histogram=false"), str(tmp_path / "full")
+    )
+    part_dir = str(tmp_path / "part")
+    train(compose_cfg("objective=es", *FAST, "generations=2", "output.histogram=false"), part_dir)
+    resumed = train(
+        compose_cfg("objective=es", *FAST, "generations=4", "resume=true", "output.histogram=false"), part_dir
+    )
+    assert strip_timing(resumed.outputs.read_metrics()) == strip_timing(full.outputs.read_metrics())
+    assert torch.equal(resumed.strategy.center, full.strategy.center)
+
+
+def test_cli_writes_every_output(tmp_path):
+    run_dir = tmp_path / "run"
+    out = run_cli(*FAST, "generations=3", f"hydra.run.dir={run_dir}")
+    assert out.returncode == 0, out.stderr
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    assert len(rows) == 3 and "escaped_frac" in rows[0]
+    assert (run_dir / "checkpoint.pt").exists() and (run_dir / ".hydra" / "config.yaml").exists()
+    assert sorted(p.name for p in (run_dir / "population").iterdir()) == ["gen_00000.npz", "gen_00002.npz"]
+    last = np.load(run_dir / "population" / "gen_00002.npz")
+    assert last["fitness"].shape == (64,) and last["bc"].shape == (64, 2) and last["escaped"].shape == (64,)
+    assert np.allclose(last["fitness"].mean(), rows[-1]["fitness_mean"])
+    png = (run_dir / "final_positions.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    state = torch.load(run_dir / "checkpoint.pt", weights_only=False)
+    assert (
+        state["generation"] == 3
+        and "exp_avg" in str(state["strategy"]["optimizer"])
+        and "obs_norm" in state["task"]
+    )
+
+
+def test_function_task_from_the_command_line_improves_fitness(tmp_path):
+    run_dir = tmp_path / "fn"
+    out = run_cli(
+        "objective=es",
+        "env=function",
+        "env.fn=envs.functions:sphere",
+        "env.dim=5",
+        "env.init_std=2",
+        "population=200",
+        "generations=60",
+        "sigma=0.1",
+        "optimizer.lr=0.05",
+        "progress=false",
+        "noise.size=100000",
+        f"hydra.run.dir={run_dir}",
+    )
+    assert out.returncode == 0, out.stderr
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    assert rows[-1]["center_fitness"] > 0.2 * rows[0]["center_fitness"]  # −‖θ − 1‖² shrinks towards 0
+    assert rows[-1]["center_fitness"] > rows[0]["center_fitness"]
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("population=7", "population=7 is not allowed with mirrored sampling; it must be even"),
+        ("sigma=0", "sigma=0 is not allowed; it must be a finite number > 0"),
+        ("optimizer.lr=-1", "optimizer: Invalid learning rate: -1"),
+        ("env.fn=nowhere.module:fn", "cannot import module 'nowhere.module'"),
+        ("env.fn=tests.faults:wrong_fitness_shape", "returned fitness of shape (2, 1), expected (2,)"),
+        ("env.fn=tests.faults:no_bc", "must return a dict with 'fitness' and 'bc'"),
+        ("objective=quality", "unknown objective 'quality'; choose one of ['entropy_evolvability', 'es',"),
+        ("objective=es,nope", "unknown objective 'nope'"),
+        ("env=walker", "unknown env 'walker'; choose one of ['ant', 'deceptive_ant',"),
+        ("logger=tensorboard", "unknown logger 'tensorboard'; choose one of ['local', 'wandb']"),
+        (
+            "objective.ranker._target_=qe.algorithm.rankers.Borda",
+            "objective.ranker._target_='qe.algorithm.rankers.Borda' cannot",
+        ),
+        (
+            "objective.ranker._target_=qe.algorithm.rankers.Borda",
+            "classes here: ['qe.algorithm.rankers.AdaptiveWeightedRanker', 'qe.algorithm.rankers.NSGA2Ra",
+        ),
+        ("~objective.objectives.evolvability", "NSGA2Ranker ranks at least 2 objectives, got 1"),
+        ("workers=65", "workers=65 is more than the population of 64"),
+        (
+            "env=ant env.task.batch_size=abc",
+            "env.task.batch_size='abc' is not allowed; it must be an integer",
+        ),
+        ("logger=wandb logger.mode=sometimes", "logger.mode='sometimes' is not allowed; it must be one of"),
+    ],
+)
+def test_bad_config_is_one_line_and_exit_2(tmp_path, override, message):
+    args = ["env=function", *FAST] if override.startswith("env.fn") else list(FAST)
+    args += ["env.dim=4"] if override.startswith("env.fn") else []
+    out = run_cli(*args, *override.split(), f"hydra.run.dir={tmp_path / 'bad'}")
+    assert out.returncode == 2, out.stderr
+    assert message in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+    assert not (tmp_path / "bad" / "metrics.jsonl").exists()

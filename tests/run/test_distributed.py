@@ -1,0 +1,218 @@
+"""Real gloo process groups on loopback: the same run whatever the number of workers or the split."""
+
+import multiprocessing as mp
+import os
+import pickle
+import socket
+import subprocess
+import sys
+from datetime import timedelta
+
+import numpy as np
+import pytest
+import torch
+from torch.distributed import TCPStore
+
+from qe.evaluation.work import LocalWork, StoreWork
+from qe.run.distributed import DistContext, main_store
+from qe.run.outputs import RunOutputs
+from qe.run.trainer import TIMING_KEYS
+from tests.conftest import FAST, ROOT, run_cli
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def outcome(run_dir):
+    rows = RunOutputs(run_dir).read_metrics()
+    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["strategy"]["center"]
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows], center
+
+
+def test_store_work_hands_out_every_job_once():
+    store = TCPStore("127.0.0.1", 0, 1, True, timeout=timedelta(seconds=30))
+    a, b = StoreWork(store, "g0", 23), StoreWork(store, "g0", 23)
+    got, claims = [], 0
+    while True:
+        claims += (not a.done) + (not b.done)  # a take that reaches the store
+        x, y = a.take(3), b.take(5)
+        if not x.numel() and not y.numel():
+            break
+        got += x.tolist() + y.tolist()
+    assert sorted(got) == list(range(23))
+    assert a.bytes_sent + b.bytes_sent == claims * (17 + len("g0"))
+    local = LocalWork(5)
+    assert (
+        local.take(3).tolist() == [0, 1, 2] and local.take(3).tolist() == [3, 4] and not local.take(1).numel()
+    )
+
+
+def _gather(rank: int, port: int, results) -> None:
+    store = TCPStore("127.0.0.1", port, 2, rank == 0, timeout=timedelta(seconds=60))
+    torch.distributed.init_process_group("gloo", store=store, rank=rank, world_size=2)
+    context = DistContext(rank, 2, store)
+    got = context.all_gather({"rank": rank, "payload": list(range(100 * (rank + 1)))})
+    results.put((rank, got, context.bytes_sent))
+    torch.distributed.destroy_process_group()
+
+
+def test_all_gather_returns_every_rank_object_and_counts_the_padded_bytes():
+    spawn = mp.get_context("spawn")
+    results, port = spawn.Queue(), free_port()
+    procs = [spawn.Process(target=_gather, args=(rank, port, results)) for rank in range(2)]
+    for proc in procs:
+        proc.start()
+    out = sorted(results.get(timeout=120) for _ in procs)
+    for proc in procs:
+        proc.join(timeout=60)
+        assert proc.exitcode == 0
+    objects = [{"rank": r, "payload": list(range(100 * (r + 1)))} for r in range(2)]
+    longest = max(len(pickle.dumps(obj)) for obj in objects)
+    for _, got, sent in out:
+        assert got == objects
+        assert sent == 8 + longest  # its length and its padded bytes, to the one other rank
+
+
+def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
+    args = [*FAST, "objective=quality_evolvability", "population=100", "generations=4"]
+    for w in (1, 2):
+        out = run_cli(*args, f"workers={w}", f"hydra.run.dir={tmp_path / f'w{w}'}")
+        assert out.returncode == 0, out.stderr
+    (m1, c1), (m2, c2) = outcome(tmp_path / "w1"), outcome(tmp_path / "w2")
+    assert m1 == m2 and torch.equal(c1, c2)
+    balance = {w: [r["eval_balance"] for r in RunOutputs(tmp_path / f"w{w}").read_metrics()] for w in (1, 2)}
+    assert balance[1] == [1.0] * 4  # one rank: nothing to wait for
+    assert len(balance[2]) == 4 and all(0 < b <= 1 for b in balance[2])  # mean busy / longest busy
+
+
+def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path):
+    # 12 Humanoid episodes of different lengths through K slots per worker: slots refill as robots fall,
+    # and which world runs which episode changes with the workers and with K (the Humanoid is where a
+    # world's history once changed an episode; tests/test_rollout.py checks K on the Ant too).
+    args = [
+        *FAST,
+        "env=deceptive_humanoid",
+        "population=12",
+        "generations=2",
+        "center_episodes=2",
+        "env.task.max_steps=60",
+        "env.task.obs_record_prob=0.5",
+    ]
+    runs = {(1, 3): None, (2, 1): None, (2, 4): None}
+    for w, k in runs:
+        run_dir = tmp_path / f"w{w}k{k}"
+        out = run_cli(*args, f"workers={w}", f"env.task.batch_size={k}", f"hydra.run.dir={run_dir}")
+        assert out.returncode == 0, out.stderr
+        runs[w, k] = outcome(run_dir)
+    (m1, c1), *others = runs.values()
+    assert all(m == m1 and torch.equal(c, c1) for m, c in others)
+    lengths = np.load(tmp_path / "w1k3" / "population" / "gen_00001.npz")["episode_length"]
+    assert len(set(lengths.tolist())) > 1  # the episodes really were uneven
+
+
+def test_torchrun_launch_matches_a_single_process(tmp_path):
+    args = [*FAST, "population=64", "generations=3"]
+    single = run_cli(*args, "workers=1", f"hydra.run.dir={tmp_path / 'single'}")
+    assert single.returncode == 0, single.stderr
+    port = free_port()
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node=2",
+        f"--master_port={port}",
+        str(ROOT / "train.py"),
+        *args,
+        f"hydra.run.dir={tmp_path / 'torchrun'}",
+    ]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr
+    (m1, c1), (m2, c2) = outcome(tmp_path / "single"), outcome(tmp_path / "torchrun")
+    assert m1 == m2 and torch.equal(c1, c2)
+
+
+def test_more_workers_than_offspring_is_a_config_error(tmp_path):
+    out = run_cli(*FAST, "population=4", "workers=6", f"hydra.run.dir={tmp_path / 'x'}")
+    assert out.returncode == 2 and "workers=6 is more than the population of 4" in out.stderr
+
+
+def test_a_worker_that_dies_while_starting_fails_the_run_at_once(tmp_path):
+    args = ["env=function", "env.fn=tests.faults:sphere_in_main_process_only", "env.dim=4"]
+    out = run_cli(*FAST, "workers=2", *args, f"hydra.run.dir={tmp_path}", timeout=120)
+    assert out.returncode != 0
+    assert "worker processes exited while starting (rank, exit code): [(1, 1)]" in out.stderr
+    assert "injected fault" in out.stderr
+
+
+def test_parallel_sweep_jobs_share_the_cores():
+    from qe.run.cli import jobs_at_once
+    from qe.run.distributed import resolve_workers
+
+    assert [jobs_at_once(n, 16) for n in (None, 1, 4, -1, -2, -40)] == [1, 1, 4, 16, 15, 1]
+    assert resolve_workers("auto", concurrent_jobs=jobs_at_once(2, 2)) == max(1, resolve_workers("auto") // 2)
+    assert resolve_workers(3, concurrent_jobs=8) == 3
+
+
+def non_loopback_address() -> str | None:
+    """This machine's address on its outgoing interface (no packet is sent), or None without one."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect(("192.0.2.1", 9))
+        except OSError:
+            return None
+        address = probe.getsockname()[0]
+    return None if address.startswith("127.") else address
+
+
+def test_the_local_store_listens_on_loopback_alone():
+    store = main_store(2)
+    with socket.create_connection(("127.0.0.1", store.port), timeout=2):
+        pass  # loopback reaches it
+    address = non_loopback_address()
+    if address is None:
+        pytest.skip("this machine has no non-loopback address to try")
+    with socket.socket() as s, pytest.raises(ConnectionRefusedError):
+        s.settimeout(2)
+        s.connect((address, store.port))
+
+
+def torchrun_node(node_rank: int, port: int, *args: str) -> subprocess.Popen:
+    """One node of a two-node torchrun group on loopback, one rank each."""
+    cmd = [
+        sys.executable, "-m", "torch.distributed.run", "--nnodes=2", "--nproc_per_node=1",
+        f"--node_rank={node_rank}", "--master_addr=127.0.0.1", f"--master_port={port}",
+        str(ROOT / "train.py"), *args,
+    ]  # fmt: skip
+    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_torchrun_nodes_started_with_different_configs_refuse_on_every_node(tmp_path):
+    port, args = free_port(), [*FAST, "population=64"]
+    nodes = [
+        torchrun_node(0, port, *args, "seed=0", f"hydra.run.dir={tmp_path / 'n0'}"),
+        torchrun_node(1, port, *args, "seed=1", "generations=4", f"hydra.run.dir={tmp_path / 'n1'}"),
+    ]
+    outs = [node.communicate(timeout=180) for node in nodes]
+    line = (
+        "error: the ranks were started with different configs (generations 3 on rank 0, 4 on rank 1; seed 0 "
+        "on rank 0, 1 on rank 1): start every node with the same config and overrides"
+    )
+    for node, (_, err) in zip(nodes, outs, strict=True):
+        assert node.returncode != 0
+        assert err.splitlines()[0] == line, err
+    assert sorted(p.name for p in (tmp_path / "n0").iterdir()) == ["cli.log"]  # nothing of a run written
+
+
+def test_a_stray_torchrun_variable_is_one_line_before_any_work(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("MASTER_ADDR", "MASTER_PORT")}
+    cmd = [sys.executable, str(ROOT / "train.py"), *FAST, f"hydra.run.dir={tmp_path}"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120, env={**env, "RANK": "0"})
+    assert out.returncode == 2
+    assert out.stderr.strip() == (
+        "error: RANK set in the environment but not WORLD_SIZE and MASTER_ADDR and MASTER_PORT: start the "
+        "run with torchrun, or unset RANK"
+    )
+    assert not (tmp_path / "checkpoint.pt").exists()

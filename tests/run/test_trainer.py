@@ -1,0 +1,89 @@
+"""The trainer's checkpoint is composed of its parts' states; a resume restores every part, and a resume
+of another seed or method is refused."""
+
+import pytest
+import torch
+
+from qe.run.config import ConfigError
+from qe.run.launch import train
+from qe.run.outputs import RunOutputs
+from qe.run.trainer import TIMING_KEYS
+from qe.seeding import INIT_STREAM, generator
+from tests.conftest import POINT_FAST, run_cli
+
+STATEFUL = ("objective=es", "objective.objectives.fitness._target_=tests.stateful_objectives.ArchiveBonus")
+
+
+def rows_of(trainer):
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in trainer.outputs.read_metrics()]
+
+
+def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):
+    cfg = compose_cfg(*STATEFUL, *POINT_FAST, "output.histogram=false", "env.task.obs_record_prob=0.2")
+    trainer = train(cfg, str(tmp_path))
+    state = RunOutputs(tmp_path).load_checkpoint()
+    assert state["format"] == 2 and state["generation"] == 3 and state["config"]["seed"] == 0
+    assert torch.equal(state["strategy"]["center"], trainer.strategy.center)
+    assert (
+        state["config"]["objective.objectives.fitness._target_"] == "tests.stateful_objectives.ArchiveBonus"
+    )
+    assert state["config"]["strategy._target_"] == "qe.algorithm.open_es.OpenES"
+    archive = state["selection"]["objectives"]["fitness"]
+    assert archive["generations"] == [0, 1, 2] and archive["archive"].shape == (3, 2)
+    assert torch.equal(state["task"]["obs_norm"]["sum"], trainer.task.obs_norm.sum)
+    assert float(state["task"]["obs_norm"]["count"]) > 350  # at least one recorded 350-step episode
+    assert state["strategy"]["optimizer"]["state"]
+
+
+def test_a_run_starts_from_the_seeds_theta0(compose_cfg, tmp_path):
+    trainer = train(compose_cfg("objective=es", *POINT_FAST, "generations=0", "seed=3"), str(tmp_path))
+    assert torch.equal(trainer.strategy.center, trainer.task.init_params(generator(3, 0, INIT_STREAM)))
+
+
+def test_stateful_run_resumed_equals_an_uninterrupted_one(compose_cfg, tmp_path):
+    full = train(compose_cfg(*STATEFUL, *POINT_FAST, "generations=4"), str(tmp_path / "full"))
+    train(compose_cfg(*STATEFUL, *POINT_FAST, "generations=2"), str(tmp_path / "cut"))
+    resumed = train(compose_cfg(*STATEFUL, *POINT_FAST, "generations=4"), str(tmp_path / "cut"))
+    assert rows_of(resumed) == rows_of(full) and torch.equal(resumed.strategy.center, full.strategy.center)
+    assert resumed.selection.objectives["fitness"].generations == [0, 1, 2, 3]
+
+
+def test_without_the_objectives_state_the_resumed_run_differs(compose_cfg, tmp_path):
+    """The control for the test above: the archive matters, so losing it would be seen."""
+    full = train(compose_cfg(*STATEFUL, *POINT_FAST, "generations=4"), str(tmp_path / "full"))
+    train(compose_cfg(*STATEFUL, *POINT_FAST, "generations=2"), str(tmp_path / "cut"))
+    outputs = RunOutputs(tmp_path / "cut", keep_checkpoints=0)
+    state = outputs.load_checkpoint()
+    state["selection"]["objectives"]["fitness"] = {
+        "archive": torch.zeros(0, 2, dtype=torch.float64),
+        "generations": [],
+    }
+    outputs.save_checkpoint(state)
+    for old in (tmp_path / "cut" / "checkpoints").glob("*.pt"):
+        old.unlink()
+    resumed = train(compose_cfg(*STATEFUL, *POINT_FAST, "generations=4"), str(tmp_path / "cut"))
+    assert not torch.equal(resumed.strategy.center, full.strategy.center)
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("seed=1", "seed 0 there, 1 here"),
+        ("objective=quality_evolvability", "objective.name 'es' there, 'quality_evolvability' here"),
+    ],
+)
+def test_a_resume_of_another_seed_or_method_is_refused(compose_cfg, tmp_path, override, message):
+    train(compose_cfg("objective=es", *POINT_FAST, "generations=1"), str(tmp_path))
+    before = RunOutputs(tmp_path).read_metrics()
+    with pytest.raises(
+        ConfigError, match=f"holds another run .*{message.replace('(', '.').replace(')', '.')}"
+    ):
+        train(compose_cfg("objective=es", *POINT_FAST, "generations=2", override), str(tmp_path))
+    assert RunOutputs(tmp_path).read_metrics() == before
+
+
+def test_a_refused_resume_is_one_line_and_exit_2(tmp_path):
+    assert run_cli("objective=es", *POINT_FAST, "generations=1", f"hydra.run.dir={tmp_path}").returncode == 0
+    out = run_cli("objective=es", *POINT_FAST, "generations=2", "seed=5", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert "holds another run (seed 0 there, 5 here)" in out.stderr
