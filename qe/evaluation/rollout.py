@@ -76,188 +76,227 @@ class DirectStep:
         return out
 
 
-def stream_episodes(
-    env: EnvBase,
-    policy: MLPPolicy,
-    jobs: Jobs,
-    work,
-    obs_mean: Tensor,
-    obs_std: Tensor,
-    obs_clip: float,
-    max_steps: int,
-    extra_keys: Sequence[str] = (),
-    name: str = "env",
-) -> Evaluation:
-    """Run the jobs ``work`` hands out, K at a time, refilling slots as episodes end. ``name`` names the
-    env in the ``EpisodeError`` raised if it fails.
+class EpisodeStream:
+    """The jobs ``work`` hands out, K at a time in an env of K slots, refilling slots as episodes end.
 
-    Beside the physics, a step is the K policies' forward and a few numpy calls (about 17 µs in all for
-    the Ant at K = 1 when the physics is stubbed out, ``README.md``): the per-slot bookkeeping is in
-    numpy and touched only when an episode ends, the normalised observations and the actions are
-    written into buffers made once (``BoundPolicy``'s), the env is stepped with ``DirectStep``, and an
-    env that offers it (``reuse_outputs``, as ``BatchedGymEnv``) hands back the same output TensorDict
-    every step, since the loop copies whatever it keeps.
+    The per-slot bookkeeping (which job a slot runs, since when, whether it records, whether it met a
+    non-finite observation) is numpy arrays held here and touched only when an episode ends; the
+    normalised observations and the actions are written into buffers made once (``BoundPolicy``'s), the
+    env is stepped with ``DirectStep``, and an env that offers it (``reuse_outputs``, as
+    ``BatchedGymEnv``) hands back the same output TensorDict every step, since the loop copies whatever it
+    keeps. ``name`` names the env in the ``EpisodeError`` raised if it fails.
     """
-    k = 1 if env.batch_size == torch.Size([]) else env.batch_size[0]
-    keys = (*RESULT_KEYS, *extra_keys)
-    t = 0  # steps taken so far; a slot's episode has taken t - slot_start[slot]
-    slot_job = np.full(k, -1, dtype=np.int64)
-    slot_start = np.zeros(k, dtype=np.int64)
-    active = np.zeros(k, dtype=bool)
-    invalid = np.zeros(k, dtype=bool)  # the slot's episode met a non-finite observation
-    recording = np.zeros(k, dtype=bool)  # the slot's episode records its observations
-    n_active = n_recording = 0
-    job_records = jobs.record.numpy()
-    forward = policy.bind(k)
-    obs_sum = torch.zeros(k, policy.obs_dim, dtype=torch.float64)
-    obs_sumsq = torch.zeros_like(obs_sum)
-    out: dict[str, list[Tensor]] = {key: [] for key in (*keys, "index", "length", "invalid")}
-    rec: dict[str, list[Tensor]] = {key: [] for key in ("index", "sum", "sumsq", "count")}
 
-    def fill(free: np.ndarray) -> np.ndarray:
+    def __init__(
+        self,
+        env: EnvBase,
+        policy: MLPPolicy,
+        jobs: Jobs,
+        work,
+        obs_mean: Tensor,
+        obs_std: Tensor,
+        obs_clip: float,
+        max_steps: int,
+        extra_keys: Sequence[str] = (),
+        name: str = "env",
+    ) -> None:
+        self.env, self.policy, self.jobs, self.work = env, policy, jobs, work
+        self.obs_mean, self.obs_std, self.obs_clip, self.max_steps = obs_mean, obs_std, obs_clip, max_steps
+        self.extra_keys = tuple(extra_keys)
+        self.keys = (*RESULT_KEYS, *self.extra_keys)
+        k = self.k = 1 if env.batch_size == torch.Size([]) else env.batch_size[0]
+        self.t = 0  # steps taken so far; a slot's episode has taken t - slot_start[slot]
+        self.slot_job = np.full(k, -1, dtype=np.int64)
+        self.slot_start = np.zeros(k, dtype=np.int64)
+        self.active = np.zeros(k, dtype=bool)
+        self.invalid = np.zeros(k, dtype=bool)  # the slot's episode met a non-finite observation
+        self.recording = np.zeros(k, dtype=bool)  # the slot's episode records its observations
+        self.n_active = self.n_recording = 0
+        self.job_records = jobs.record.numpy()
+        self.forward = policy.bind(k)
+        self.obs_sum = torch.zeros(k, policy.obs_dim, dtype=torch.float64)
+        self.obs_sumsq = torch.zeros_like(self.obs_sum)
+        self.out: dict[str, list[Tensor]] = {key: [] for key in (*self.keys, "index", "length", "invalid")}
+        self.rec: dict[str, list[Tensor]] = {key: [] for key in ("index", "sum", "sumsq", "count")}
+        self.reset_env = guarded(reset_slots, name, self.slot_job, jobs)
+        self.step_env = guarded(DirectStep(env), name, self.slot_job, jobs)
+        self.reuse = getattr(env, "reuse_outputs", None)  # None: the env does not offer it; else its setting
+        self.seen: list = [None, None]  # the last state TensorDict read, and its (obs, obs numpy, done) views
+
+    def fill(self, free: np.ndarray) -> np.ndarray:
         """Give the free slots new jobs; returns the slots that got one."""
-        nonlocal n_active, n_recording
-        new = work.take(len(free))
+        new = self.work.take(len(free))
         slots = free[: new.numel()]
-        slot_job[free], active[free], recording[free] = -1, False, False
+        self.slot_job[free], self.active[free], self.recording[free] = -1, False, False
         if len(slots):
             numbers, rows = new.numpy(), torch.from_numpy(slots)
-            slot_job[slots], active[slots], slot_start[slots] = numbers, True, t
-            invalid[slots], recording[slots] = False, job_records[numbers]
-            forward.load(slots, jobs.params(new))
-            obs_sum[rows] = 0.0
-            obs_sumsq[rows] = 0.0
-        n_active, n_recording = int(active.sum()), int(recording.sum())
+            self.slot_job[slots], self.active[slots], self.slot_start[slots] = numbers, True, self.t
+            self.invalid[slots], self.recording[slots] = False, self.job_records[numbers]
+            self.forward.load(slots, self.jobs.params(new))
+            self.obs_sum[rows] = 0.0
+            self.obs_sumsq[rows] = 0.0
+        self.n_active, self.n_recording = int(self.active.sum()), int(self.recording.sum())
         return slots
 
-    def keep(finished: np.ndarray, steps: np.ndarray, state: TensorDictBase) -> None:
+    def keep(self, finished: np.ndarray, steps: np.ndarray, state: TensorDictBase) -> None:
         """Copy out the results of the episodes that ended in the ``finished`` slots."""
+        out, k = self.out, self.k
         rows = torch.from_numpy(finished)
-        for key in keys:
+        for key in self.keys:
             value = state.get(key)
             out[key].append(value.reshape(k, *value.shape[len(state.batch_size) :])[rows].clone())
         fitness, bc = out["fitness"][-1], out["bc"][-1].reshape(len(finished), -1)
         bad = ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(dim=1)
-        out["invalid"].append(torch.from_numpy(invalid[finished]) | bad)
-        out["index"].append(torch.from_numpy(slot_job[finished]))
+        out["invalid"].append(torch.from_numpy(self.invalid[finished]) | bad)
+        out["index"].append(torch.from_numpy(self.slot_job[finished]))
         out["length"].append(torch.from_numpy(steps[finished]))
-        recorded = finished[recording[finished] & ~invalid[finished]]
+        recorded = finished[self.recording[finished] & ~self.invalid[finished]]
         if len(recorded):
             rows = torch.from_numpy(recorded)
-            rec["index"].append(torch.from_numpy(slot_job[recorded]))
-            rec["sum"].append(obs_sum[rows].clone())
-            rec["sumsq"].append(obs_sumsq[rows].clone())
-            rec["count"].append(torch.from_numpy(steps[recorded]).double())
+            self.rec["index"].append(torch.from_numpy(self.slot_job[recorded]))
+            self.rec["sum"].append(self.obs_sum[rows].clone())
+            self.rec["sumsq"].append(self.obs_sumsq[rows].clone())
+            self.rec["count"].append(torch.from_numpy(steps[recorded]).double())
 
-    def reset(slots: np.ndarray, current: TensorDict | None) -> TensorDict:
+    def reset(self, slots: np.ndarray, current: TensorDict | None) -> TensorDict:
+        """Reset ``slots`` with their jobs' episode seeds; the others keep ``current``'s state."""
+        k, idx = self.k, torch.from_numpy(slots)
         mask = torch.zeros(k, dtype=torch.bool)
-        mask[torch.from_numpy(slots)] = True
+        mask[idx] = True
         seeds = torch.zeros(k, dtype=torch.int64)
-        seeds[torch.from_numpy(slots)] = jobs.seeds[torch.from_numpy(slot_job[slots])]
-        state = reset_env(env, mask, seeds, current)
+        seeds[idx] = self.jobs.seeds[torch.from_numpy(self.slot_job[slots])]
+        state = self.reset_env(self.env, mask, seeds, current)
         return _merge_reset(current, state, mask) if current is not None and k > 1 else state
 
-    reset_env = guarded(reset_slots, name, slot_job, jobs)
-    step_env = guarded(DirectStep(env), name, slot_job, jobs)
-    if not len(fill(np.arange(k))):
-        return EMPTY
-    reuse = getattr(env, "reuse_outputs", None)  # None: the env does not offer it; else its own setting
-    if reuse is not None:
-        env.reuse_outputs = True
-    seen: list = [None, None]  # the last state TensorDict read, and its (obs, obs as numpy, done) views
-
-    def read(state: TensorDictBase) -> tuple[Tensor, np.ndarray, np.ndarray]:
+    def read(self, state: TensorDictBase) -> tuple[Tensor, np.ndarray, np.ndarray]:
         """The state's observations (K, obs_dim), them as numpy, and its done flags (K,) as numpy; an
         env that reuses its output TensorDict hands back the same views, so they are made once."""
-        if state is not seen[0] or reuse is None:
-            obs = state.get("observation").reshape(k, -1)
-            seen[:] = state, (obs, obs.numpy(), state.get("done").reshape(k).numpy())
-        return seen[1]
+        if state is not self.seen[0] or self.reuse is None:
+            obs = state.get("observation").reshape(self.k, -1)
+            self.seen[:] = state, (obs, obs.numpy(), state.get("done").reshape(self.k).numpy())
+        return self.seen[1]
 
-    with one_blas_thread():  # BoundPolicy: the same bits whatever the cores
-        try:
-            td = reset(np.flatnonzero(active), None)
-            obs, obs_np, _ = read(td)
-            dtype = torch.promote_types(obs.dtype, obs_mean.dtype)
-            into_policy = dtype == forward.actions.dtype  # normalise straight into the policy's input buffer
-            norm = None if into_policy else torch.empty(k, policy.obs_dim, dtype=dtype)
-            # (obs − mean) / std clipped, NaN → 0, in numpy ufuncs on views (lighter than torch's ops per
-            # step), in the promoted dtype as torch computes it: the same bits.
-            norm_np = forward.input if into_policy else norm.numpy()
-            mean_np, std_np = obs_mean.to(dtype).numpy(), obs_std.to(dtype).numpy()
-            # With finite statistics and std > 0, finite observations normalise to finite values, so the
-            # NaN test of the normalised ones runs only where the observations were not seen to be finite.
-            stats_ok = bool(np.isfinite(mean_np).all() and np.isfinite(std_np).all() and (std_np > 0).all())
-            finite_obs = False  # the observations are known to be finite
-            action, action_key = forward.actions.view(*env.batch_size, -1), env.action_key
-            deadline = t + max_steps
-            armed = None  # the state TensorDict that already holds the action buffer
-            while n_active:
-                stopping.check()
-                if n_recording:
-                    rows = torch.from_numpy(recording)
-                    o = obs[rows].double()
-                    obs_sum[rows] += o
-                    obs_sumsq[rows] += o * o
-                np.subtract(obs_np, mean_np, out=norm_np)
-                np.divide(norm_np, std_np, out=norm_np)
-                np.minimum(norm_np, obs_clip, out=norm_np)
-                np.maximum(norm_np, -obs_clip, out=norm_np)
-                if not (finite_obs and stats_ok) and not math.isfinite(norm_np.sum()):
-                    norm_np[np.isnan(norm_np)] = 0.0
-                if into_policy:
-                    forward.step()
-                else:
-                    forward(norm)
-                if td is not armed:
-                    if td.get(action_key, None) is not action:
-                        td.set(action_key, action)
-                    armed = td
-                nxt = td = step_env(td)
-                t += 1
-                obs, obs_np, done_np = read(nxt)
-                finite_obs = math.isfinite(obs_np.sum())
-                if t < deadline and finite_obs:
-                    if not (done_np.any() if n_active == k else (done_np & active).any()):
-                        continue
-                done = done_np & active
-                finite = np.isfinite(obs_np).all(axis=1)
-                steps = t - slot_start
-                broken = active & ~finite
-                invalid[broken] = True
-                done |= broken | (active & (steps >= max_steps))
-                if not done.any():
+    def run(self) -> Evaluation:
+        """Every job's episode, each slot's policy the BLAS products of one thread (the same bits
+        whatever the cores)."""
+        if not len(self.fill(np.arange(self.k))):
+            return EMPTY
+        if self.reuse is not None:
+            self.env.reuse_outputs = True
+        with one_blas_thread():
+            try:
+                self.loop()
+            finally:
+                if self.reuse is not None:
+                    self.env.reuse_outputs = self.reuse
+        return self.result()
+
+    def loop(self) -> None:
+        """Step the K slots until the work runs out: record, normalise, act, step; at the steps where
+        episodes end, keep their results and refill their slots."""
+        k, forward, max_steps, obs_clip = self.k, self.forward, self.max_steps, self.obs_clip
+        active, recording, slot_start, obs_sum, obs_sumsq = (
+            self.active, self.recording, self.slot_start, self.obs_sum, self.obs_sumsq
+        )  # fmt: skip
+        td = self.reset(np.flatnonzero(active), None)
+        obs, obs_np, _ = self.read(td)
+        norm, norm_np, mean_np, std_np, stats_ok = self.normaliser(obs)
+        finite_obs = False  # the observations are known to be finite
+        action, action_key = forward.actions.view(*self.env.batch_size, -1), self.env.action_key
+        deadline = self.t + max_steps
+        armed = None  # the state TensorDict that already holds the action buffer
+        while self.n_active:
+            stopping.check()
+            if self.n_recording:
+                rows = torch.from_numpy(recording)
+                o = obs[rows].double()
+                obs_sum[rows] += o
+                obs_sumsq[rows] += o * o
+            np.subtract(obs_np, mean_np, out=norm_np)
+            np.divide(norm_np, std_np, out=norm_np)
+            np.minimum(norm_np, obs_clip, out=norm_np)
+            np.maximum(norm_np, -obs_clip, out=norm_np)
+            if not (finite_obs and stats_ok) and not math.isfinite(norm_np.sum()):
+                norm_np[np.isnan(norm_np)] = 0.0
+            if norm is None:  # normalised straight into the policy's input buffer
+                forward.step()
+            else:
+                forward(norm)
+            if td is not armed:
+                if td.get(action_key, None) is not action:
+                    td.set(action_key, action)
+                armed = td
+            nxt = td = self.step_env(td)
+            self.t += 1
+            obs, obs_np, done_np = self.read(nxt)
+            finite_obs = math.isfinite(obs_np.sum())
+            if self.t < deadline and finite_obs:
+                if not (done_np.any() if self.n_active == k else (done_np & active).any()):
                     continue
-                finished = np.flatnonzero(done)
-                keep(finished, steps, nxt)
-                refilled = fill(finished)
-                if not n_active:
-                    break
-                deadline = int(slot_start[active].min()) + max_steps
-                if len(refilled):
-                    td = reset(refilled, nxt)
-                    obs, obs_np, _ = read(td)
-                    finite_obs = False
-        finally:
-            if reuse is not None:
-                env.reuse_outputs = reuse
-    lengths = torch.cat(out["length"])
-    no_obs = torch.zeros(0, policy.obs_dim, dtype=torch.float64)
-    return Evaluation(
-        indices=torch.cat(out["index"]),
-        fitness=torch.cat(out["fitness"]).double(),
-        bc=torch.cat(out["bc"]).double(),
-        extras={
-            **{key: torch.cat(out[key]) for key in extra_keys},
-            "episode_length": lengths,
-            "invalid": torch.cat(out["invalid"]),
-        },
-        steps=int(lengths.sum()),
-        obs_index=_cat(rec["index"], torch.zeros(0, dtype=torch.int64)),
-        obs_sum=_cat(rec["sum"], no_obs),
-        obs_sumsq=_cat(rec["sumsq"], no_obs),
-        obs_count=_cat(rec["count"], torch.zeros(0, dtype=torch.float64)),
-    )
+            refilled = self.end_episodes(done_np, obs_np, nxt)
+            if refilled is None:
+                continue
+            if not self.n_active:
+                break
+            deadline = int(slot_start[active].min()) + max_steps
+            if len(refilled):
+                td = self.reset(refilled, nxt)
+                obs, obs_np, _ = self.read(td)
+                finite_obs = False
+
+    def normaliser(self, obs: Tensor) -> tuple:
+        """Where the loop writes (obs − mean) / std clipped, NaN → 0: in numpy ufuncs on views (lighter
+        than torch's ops per step), in the promoted dtype as torch computes it (the same bits), straight
+        into the policy's input buffer where the dtypes agree (then the tensor ``norm`` is None). With
+        finite statistics and std > 0, finite observations normalise to finite values (``stats_ok``), so
+        the NaN test of the normalised ones runs only where the observations were not seen to be finite.
+        Returns (norm, its numpy view, mean, std, stats_ok)."""
+        dtype = torch.promote_types(obs.dtype, self.obs_mean.dtype)
+        into_policy = dtype == self.forward.actions.dtype
+        norm = None if into_policy else torch.empty(self.k, self.policy.obs_dim, dtype=dtype)
+        norm_np = self.forward.input if into_policy else norm.numpy()
+        mean_np, std_np = self.obs_mean.to(dtype).numpy(), self.obs_std.to(dtype).numpy()
+        stats_ok = bool(np.isfinite(mean_np).all() and np.isfinite(std_np).all() and (std_np > 0).all())
+        return norm, norm_np, mean_np, std_np, stats_ok
+
+    def end_episodes(
+        self, done_np: np.ndarray, obs_np: np.ndarray, state: TensorDictBase
+    ) -> np.ndarray | None:
+        """The episodes that ended at this step (done, a non-finite observation, or ``max_steps``): their
+        results kept and their slots refilled; returns the refilled slots, None if none ended."""
+        active = self.active
+        done = done_np & active
+        finite = np.isfinite(obs_np).all(axis=1)
+        steps = self.t - self.slot_start
+        broken = active & ~finite
+        self.invalid[broken] = True
+        done |= broken | (active & (steps >= self.max_steps))
+        if not done.any():
+            return None
+        finished = np.flatnonzero(done)
+        self.keep(finished, steps, state)
+        return self.fill(finished)
+
+    def result(self) -> Evaluation:
+        """The kept episodes as one Evaluation (in the order they ended; ``assemble`` orders jobs)."""
+        out, rec, obs_dim = self.out, self.rec, self.policy.obs_dim
+        lengths = torch.cat(out["length"])
+        no_obs = torch.zeros(0, obs_dim, dtype=torch.float64)
+        return Evaluation(
+            indices=torch.cat(out["index"]),
+            fitness=torch.cat(out["fitness"]).double(),
+            bc=torch.cat(out["bc"]).double(),
+            extras={
+                **{key: torch.cat(out[key]) for key in self.extra_keys},
+                "episode_length": lengths,
+                "invalid": torch.cat(out["invalid"]),
+            },
+            steps=int(lengths.sum()),
+            obs_index=_cat(rec["index"], torch.zeros(0, dtype=torch.int64)),
+            obs_sum=_cat(rec["sum"], no_obs),
+            obs_sumsq=_cat(rec["sumsq"], no_obs),
+            obs_count=_cat(rec["count"], torch.zeros(0, dtype=torch.float64)),
+        )
 
 
 def guarded(fn, name: str, slot_job: Tensor, jobs: Jobs):

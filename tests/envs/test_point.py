@@ -10,7 +10,7 @@ import envs  # noqa: F401
 from envs import PointEnv, PointWorld, TrapShape
 from qe.evaluation.policy import MLPPolicy
 from qe.evaluation.records import Jobs, assemble
-from qe.evaluation.rollout import stream_episodes
+from qe.evaluation.rollout import EpisodeStream
 from qe.evaluation.tasks import make_gym_env, make_torchrl_gym_env
 from qe.evaluation.work import LocalWork
 from tests.builders import env_task, paper_trap, point_robot
@@ -236,7 +236,7 @@ def test_stream_records_only_chosen_episodes_and_refills_slots():
     pol = MLPPolicy(3, 2, hidden=(4,), activation="tanh")
     record = torch.tensor([True, False, False, True, False, False, True])
     jobs = Jobs(7, lambda idx: torch.zeros(idx.numel(), pol.num_params), torch.arange(7), record)
-    out = stream_episodes(env, pol, jobs, LocalWork(7), torch.zeros(3), torch.ones(3), 5.0, 10)
+    out = EpisodeStream(env, pol, jobs, LocalWork(7), torch.zeros(3), torch.ones(3), 5.0, 10).run()
     assert sorted(out.indices.tolist()) == list(range(7))  # 7 jobs through 3 slots
     assert torch.equal(out.extras["episode_length"], torch.full((7,), 10))
     total, _, count = assemble([out], 7).obs_totals()

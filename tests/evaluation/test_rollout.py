@@ -12,7 +12,7 @@ from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from qe.evaluation.records import Jobs
-from qe.evaluation.rollout import DirectStep, stream_episodes
+from qe.evaluation.rollout import DirectStep, EpisodeStream
 from qe.evaluation.tasks.gym import make_gym_env
 from qe.evaluation.work import LocalWork
 from tests.builders import env_task
@@ -29,7 +29,7 @@ def evaluate(task, n=7, nan_job=5):
     jobs = Jobs(n, lambda rows: params[rows], torch.arange(n) + 100, record)
     gm = torch.Generator().manual_seed(1)
     mean, std = 0.1 * torch.randn(task.obs_dim, generator=gm), 0.5 + torch.rand(task.obs_dim, generator=gm)
-    ev = stream_episodes(task.env, task.policy, jobs, LocalWork(n), mean, std, 5.0, task.max_steps)
+    ev = EpisodeStream(task.env, task.policy, jobs, LocalWork(n), mean, std, 5.0, task.max_steps).run()
     order = torch.argsort(ev.indices)
     rec = torch.argsort(ev.obs_index)
     out = {"fitness": ev.fitness[order], "bc": ev.bc[order], **{k: ev.extras[k][order] for k in RESULTS[2:]}}
@@ -138,7 +138,7 @@ def test_an_incomplete_torchrl_env_trains_the_same_through_the_loop():
     env, pol = HalfDoneEnv(k=3, length=4), MLPPolicy(2, 1, hidden=(4,), activation="tanh")
     params = torch.stack([pol.init_params(torch.Generator().manual_seed(i)) for i in range(5)])
     jobs = Jobs(5, lambda rows: params[rows], torch.arange(5), torch.zeros(5, dtype=torch.bool))
-    ev = stream_episodes(env, pol, jobs, LocalWork(5), torch.zeros(2), torch.ones(2), 5.0, 10)
+    ev = EpisodeStream(env, pol, jobs, LocalWork(5), torch.zeros(2), torch.ones(2), 5.0, 10).run()
     assert sorted(ev.indices.tolist()) == [0, 1, 2, 3, 4] and ev.extras["episode_length"].tolist() == [4] * 5
     for i, j in enumerate(ev.indices.tolist()):  # each job's final x is its summed actions: replay it alone
         x = torch.zeros(1, 2)
@@ -183,5 +183,5 @@ def test_a_non_finite_observation_is_normalised_to_zero_and_a_large_one_clipped(
     env, pol = NaNStartEnv(k=1, length=2), MLPPolicy(2, 1, hidden=(4,), activation="tanh")
     params = pol.init_params(torch.Generator().manual_seed(0))[None]
     jobs = Jobs(1, lambda rows: params[rows], torch.arange(1), torch.zeros(1, dtype=torch.bool))
-    stream_episodes(env, pol, jobs, LocalWork(1), torch.zeros(2), torch.ones(2), 5.0, 2)
+    EpisodeStream(env, pol, jobs, LocalWork(1), torch.zeros(2), torch.ones(2), 5.0, 2).run()
     assert torch.equal(env.actions[0], pol(params, torch.tensor([[0.0, 5.0]])))

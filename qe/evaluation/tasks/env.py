@@ -14,7 +14,7 @@ from qe import checks
 from qe.evaluation.obs_norm import ObsNormalizer
 from qe.evaluation.policy import MLPPolicy
 from qe.evaluation.records import Evaluation, Jobs
-from qe.evaluation.rollout import stream_episodes
+from qe.evaluation.rollout import EpisodeStream
 from qe.evaluation.work import LocalWork
 from qe.parts import Generation
 from qe.seeding import RECORD_STREAM, generator
@@ -138,7 +138,7 @@ class EnvTask(Task):
     def evaluate(self, jobs: Jobs, work) -> Evaluation:
         obs_norm = self.obs_norm
         mean, std = obs_norm.frozen()
-        return stream_episodes(
+        return EpisodeStream(
             self.env,
             self.policy,
             jobs,
@@ -149,7 +149,7 @@ class EnvTask(Task):
             self.max_steps,
             self.extra_keys,
             self.name,
-        )
+        ).run()
 
 
 def calibrate_slots(
@@ -181,7 +181,9 @@ def calibrate_slots(
             jobs = Jobs(n, offspring.__getitem__, torch.arange(n), torch.zeros(n, dtype=torch.bool))
             try:
                 start = time.perf_counter()
-                ev = stream_episodes(env, task.policy, jobs, LocalWork(n), mean, std, task.obs_norm.clip, cap)
+                ev = EpisodeStream(
+                    env, task.policy, jobs, LocalWork(n), mean, std, task.obs_norm.clip, cap
+                ).run()
                 rates[k] = max(rates.get(k, 0.0), ev.steps / (time.perf_counter() - start))
             finally:
                 env.close()
