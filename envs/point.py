@@ -11,7 +11,7 @@ Two dynamics (``dynamics``):
 - ``unicycle`` (default): heading and speed are state. An action is (throttle, steer): the speed moves
   by at most ``accel`` a step within [0, ``speed``], the heading by at most ``turn_rate``. Like the
   paper's robots, which first learn to walk facing +x and for which turning is itself learnt and costs
-  progress, straying sideways must be learnt. The policy sees what the robots see (SPEC §2) in
+  progress, straying sideways must be learnt. The policy sees what the robots see in
   miniature: sin and cos of the angle to a far target on the +x axis minus the heading, its last move in
   its own frame (forward, sideways) and its speed; no absolute position and no clock, so it cannot learn
   "turn when you reach the wall".

@@ -1,4 +1,4 @@
-# Ant (pybullet MJCF), SPEC §2: fitness = final torso x, BC = final torso (x, y).
+# Ant (pybullet MJCF, envs/bullet/): fitness = final torso x, BC = final torso (x, y).
 defaults:
   - /base/walker@_here_
   - _self_

@@ -1,4 +1,4 @@
-# Deceptive Ant: a U-shaped trap of static boxes open towards the start (SPEC §2); reports `escaped`.
+# Deceptive Ant: a U-shaped trap of static boxes open towards the start; reports `escaped`.
 defaults:
   - /base/walker@_here_
   - _self_

@@ -1,4 +1,4 @@
-# Deceptive Humanoid: a U-shaped trap of static boxes open towards the start (SPEC §2); reports `escaped`.
+# Deceptive Humanoid: a U-shaped trap of static boxes open towards the start; reports `escaped`.
 defaults:
   - /base/walker@_here_
   - _self_

@@ -1,6 +1,6 @@
 # Deceptive point robot: a U-shaped trap, open towards the start, in the way of straight progress, at the
 # paper's proportions. The geometry is in units of the reach (max_steps × speed = 35 m): the Humanoid trap of
-# Conti et al. 2018 that the paper uses (SPEC §2-3), side walls from x = 2.5 m to the front wall at 5.5 m,
+# Conti et al. 2018 that the paper uses, side walls from x = 2.5 m to the front wall at 5.5 m,
 # 3 m apart, for a Humanoid whose ES policies walk about 35 m. Reports `escaped` (final x past the front wall).
 defaults:
   - /base/point@_here_

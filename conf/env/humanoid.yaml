@@ -1,4 +1,4 @@
-# Humanoid (pybullet MJCF), SPEC §2: fitness = final torso x, BC = final torso (x, y).
+# Humanoid (pybullet MJCF, envs/bullet/): fitness = final torso x, BC = final torso (x, y).
 defaults:
   - /base/walker@_here_
   - _self_

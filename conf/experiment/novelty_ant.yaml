@@ -1,11 +1,11 @@
 # @package _global_
-# Novelty beside evolvability on the deceptive Ant, as far as 2 cores allow (docs/results.md, issue 13):
+# Novelty beside evolvability on the deceptive Ant, as far as 2 cores allow (docs/results.md):
 # ES, QE-ES and Conti et al.'s NS-ES, NSR-ES and NSRA-ES (M = 5 agents each) × 3 seeds; P = 100, σ 0.02,
 # 30 generations, episodes cut at 400 steps (6.6 s; falls still end them), every generation's offspring
-# kept (output.population_every=1) for the spread of their final positions. 15 runs, about 1.2 M env
-# steps and 7 minutes a run on one core, under an hour on 2 cores, with
+# kept (output.population_every=1) for the spread of their final positions. 15 runs of about 1.2 M env
+# steps each, with
 #   python train.py -m +experiment=novelty_ant hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/novelty_ant
-#   python -m qe.report multirun/novelty_ant
+#   python -m qe.analysis.report multirun/novelty_ant
 defaults:
   - override /env: deceptive_ant
   - override /logger: local

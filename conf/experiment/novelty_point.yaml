@@ -1,10 +1,9 @@
 # @package _global_
-# Novelty beside evolvability on the deceptive point robot (docs/results.md, issue 13): ES, QE-ES and
+# Novelty beside evolvability on the deceptive point robot (docs/results.md): ES, QE-ES and
 # Conti et al.'s NS-ES, NSR-ES and NSRA-ES (M = 5 agents each) × 10 seeds at the laptop scale (P = 1,000,
-# 200 generations, σ 0.02), the settings of the ES / QE-ES precondition study. 50 runs, about 1.5 hours
-# on 2 cores (ES 2.3, QE-ES 3.5, each novelty method 3.6 min a run on one core) with
+# 200 generations, σ 0.02), the settings of the ES / QE-ES precondition study. 50 runs, with
 #   python train.py -m +experiment=novelty_point hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/novelty_point
-#   python -m qe.report multirun/novelty_point
+#   python -m qe.analysis.report multirun/novelty_point
 # (the quality-novelty variants are one override away: objective=quality_novelty,quality_evolvability_novelty).
 defaults:
   - override /env: deceptive_point

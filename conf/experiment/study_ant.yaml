@@ -1,7 +1,7 @@
 # @package _global_
 # Reduced study, Ant (docs/results.md): ES, E-ES, QE-ES × Ant, directional, deceptive × 5 seeds;
-# P = 100, 40 generations, episodes cut at 200 steps (3.3 s): about 35M env steps in all, just under
-# 2 hours on 2 cores (1.8% of one paper run's env steps). Run with
+# P = 100, 40 generations, episodes cut at 200 steps (3.3 s): about 35M env steps in all (1.8% of one
+# paper run's env steps). Run with
 #   python train.py -m +experiment=study_ant hydra/launcher=joblib hydra.launcher.n_jobs=2
 defaults:
   - override /logger: local

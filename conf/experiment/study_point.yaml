@@ -1,7 +1,6 @@
 # @package _global_
 # Point-robot study (docs/results.md): ES, E-ES, QE-ES × point, directional, deceptive × 10 seeds at the
-# laptop scale (P = 1,000, 200 generations, σ 0.02), about 2.5 min a run on one core (90 runs, about
-# 2 hours on 2 cores) with
+# laptop scale (P = 1,000, 200 generations, σ 0.02), 90 runs, with
 #   python train.py -m +experiment=study_point hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/study_point
 defaults:
   - override /scale: laptop

@@ -25,7 +25,7 @@ class RobotSpec:
     #: the episode terminates once the torso's height is at or below this
     fall_z: float
     feet: tuple[str, ...]
-    #: U-shaped trap of the deceptive variant (SPEC §2): front wall first, then the two side walls
+    #: U-shaped trap of the deceptive variant: front wall first, then the two side walls
     trap: tuple[Box, ...] = field(default=())
 
     @property

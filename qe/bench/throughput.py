@@ -225,7 +225,7 @@ def robot_figures(robot: str, args) -> dict:
         "ratio_1w_vs_random_actions": round(one["steps_per_s"] / bare_random, 3),
         "ratio_1w_vs_k_worlds": round(one["steps_per_s"] / bare_worlds, 3),
         "scaling_2w": round(two["steps_per_s"] / one["steps_per_s"], 3),
-        "eval_balance_2w": round(two["balance"], 3),  # scaling_2w ≈ bare_scaling_2core × this (README)
+        "eval_balance_2w": round(two["balance"], 3),  # scaling_2w ≈ bare_scaling_2core × this
         "bare_scaling_2core": round(bare2 / bare1, 3),  # what the machine's 2 cores give the physics alone
         "peak_rss_mib": round(peak_rss, 1),
         "bytes_per_gen": int(two["bytes_per_gen"]),

@@ -84,9 +84,9 @@ class BoundPolicy:
     ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
     ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one stacked numpy ``matmul`` of K
     row vectors by K matrices (in C, one BLAS vector × matrix product per slot), one bias add and one
-    in-place activation, on buffers made once: beside the physics this adds 13–19 µs to an Ant step at
-    K = 1, against 27–36 µs for torch's batched ``baddbmm`` on the same weights (``python -m qe.bench
-    policy``; torch's per-op dispatch runs far more code), and it is faster alone too, at any K.
+    in-place activation, on buffers made once: it adds less to an env step than torch's batched
+    ``baddbmm`` on the same weights, whose per-op dispatch runs far more code, and it is faster alone too,
+    at any K (``python -m qe.bench policy`` measures both).
     Every slot is computed alike whatever K: the same product per slot, each slot's weights starting on
     a 64-byte boundary (BLAS kernels may treat a misaligned head with other code), on one BLAS thread
     (``one_blas_thread``; a threaded product splits the work by thread count). Measured here, neither

@@ -47,8 +47,8 @@ class AdaptiveWeightedRanker(Ranker):
     generation the centre's fitness (the mean of its centre episodes) is compared with the best seen: an
     improvement moves w up by ``delta`` (at most 1) and restarts the count; ``patience`` generations in a row
     without one move w down by ``delta`` (at least 0), towards novelty, and restart the count. w, the best
-    fitness and the count are the ranker's state (checkpointed). Defaults δ = 0.05, t_max = 10 follow the
-    public NSRA-ES implementations; the paper's own values were not available to check (README).
+    fitness and the count are the ranker's state (checkpointed). Its config
+    (``conf/objective/ranker/adaptive_weighted.yaml``) sets δ and t_max as public NSRA-ES code does.
     """
 
     objectives = (2, 2)
