@@ -13,5 +13,5 @@ def env_task(
 ) -> EnvTask:
     """An EnvTask as the configs make one: a tanh policy unless ``policy`` says otherwise, the run's
     observation statistics' settings."""
-    policy = {"activation": "tanh", **policy}
+    policy = {"activation": "tanh", "output_init_scale": 1.0, **policy}
     return EnvTask(make_env, policy, max_steps, batch_size, obs_record_prob, extra_keys, OBS_NORM, **kwargs)

@@ -20,3 +20,4 @@ task:
   policy:
     hidden: [256, 256]
     activation: tanh
+    output_init_scale: 1.0    # torch.nn.Linear's initialisation for every layer (as the QE-ES code)

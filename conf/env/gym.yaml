@@ -19,3 +19,4 @@ task:
   policy:
     hidden: [32, 32]
     activation: tanh
+    output_init_scale: 1.0

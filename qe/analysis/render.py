@@ -61,7 +61,10 @@ def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int) -> tuple:
     """The run's policy shape from the config's plain values, its centre loaded (as in training), and
     the run's observation normaliser with the checkpoint's statistics."""
     sizes = plain(OmegaConf.select(cfg, "env.task.policy", default={})) or {}
-    policy = MLPPolicy(obs_dim, act_dim, **{k: sizes[k] for k in ("hidden", "activation") if k in sizes})
+    missing = [k for k in ("hidden", "activation") if k not in sizes]
+    if missing:
+        raise SystemExit(f"error: the run's config has no env.task.policy.{missing[0]}")
+    policy = MLPPolicy(obs_dim, act_dim, sizes["hidden"], sizes["activation"], 1.0)  # the scale: θ0 only
     if state.get("format") != FORMAT:
         raise SystemExit(
             f"error: the checkpoint is of format {state.get('format', 1)}; this version reads {FORMAT}"

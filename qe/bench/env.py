@@ -32,7 +32,10 @@ def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     bare_env = WalkerEnv(**kwargs)
     own = WalkerEnv(**kwargs)
     wrapped = make_torchrl_gym_env(
-        1, env_id, **{k: v for k, v in kwargs.items() if k not in envs.registry_kwargs(env_id)}
+        1,
+        env_id,
+        ("fitness", "bc"),
+        **{k: v for k, v in kwargs.items() if k not in envs.registry_kwargs(env_id)},
     )
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (steps, own.action_space.shape[0]))

@@ -41,7 +41,7 @@ def initial_policy() -> tuple[MLPPolicy, torch.Tensor]:
     probe = make_ant()
     obs_dim, act_dim = probe.observation_space.shape[0], probe.action_space.shape[0]
     probe.close()
-    policy = MLPPolicy(obs_dim, act_dim, hidden=(256, 256), activation="tanh")
+    policy = MLPPolicy(obs_dim, act_dim, hidden=(256, 256), activation="tanh", output_init_scale=1.0)
     return policy, policy.init_params(torch.Generator().manual_seed(0))
 
 

@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> dict:
     for robot in ROBOTS:
         world = WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
         obs_dim, act_dim = world.observation_space.shape[0], world.action_space.shape[0]
-        policy = MLPPolicy(obs_dim, act_dim, hidden=(256, 256), activation="tanh")
+        policy = MLPPolicy(obs_dim, act_dim, hidden=(256, 256), activation="tanh", output_init_scale=1.0)
         gen = torch.Generator().manual_seed(0)
         params = torch.stack([policy.init_params(gen) for _ in range(k)])
         obs = torch.randn(k, obs_dim, generator=gen)

@@ -30,7 +30,7 @@ class MLPPolicy:
         act_dim: int,
         hidden: Sequence[int],
         activation: str,
-        output_init_scale: float = 1.0,
+        output_init_scale: float,
     ):
         if not all(checks.is_integer(h) and h >= 1 for h in hidden):
             raise checks.refuse("hidden", list(hidden), "a list of layer sizes >= 1")

@@ -164,7 +164,7 @@ def test_torch_layout_is_torch_linears_parameter_order():
     from qe.bench.peers import torch_layout
     from qe.evaluation.policy import MLPPolicy
 
-    pol = MLPPolicy(5, 3, hidden=(4,), activation="tanh")
+    pol = MLPPolicy(5, 3, hidden=(4,), activation="tanh", output_init_scale=1.0)
     theta = pol.init_params(torch.Generator().manual_seed(0))
     net = torch.nn.Sequential(torch.nn.Linear(5, 4), torch.nn.Tanh(), torch.nn.Linear(4, 3))
     torch.nn.utils.vector_to_parameters(torch_layout(pol, theta), net.parameters())

@@ -26,7 +26,10 @@ def test_sizes_and_the_paper_network(env_id):
     env = gym.make(env_id)
     obs, info = env.reset(seed=0)
     assert obs.shape == (obs_dim,) and env.action_space.shape == (act_dim,)
-    assert MLPPolicy(obs_dim, act_dim, hidden=(256, 256), activation="tanh").num_params == n_params
+    assert (
+        MLPPolicy(obs_dim, act_dim, hidden=(256, 256), activation="tanh", output_init_scale=1.0).num_params
+        == n_params
+    )
     assert {"fitness", "bc"} <= set(info) and ("escaped" in info) == ("Deceptive" in env_id)
     env.close()
 

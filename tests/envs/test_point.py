@@ -233,7 +233,7 @@ def test_gymnasium_env_through_torchrl_matches_the_batched_env(env_id, kwargs):
 
 def test_stream_records_only_chosen_episodes_and_refills_slots():
     env = PointEnv(3, **point_robot(max_steps=10, dynamics="velocity"))
-    pol = MLPPolicy(3, 2, hidden=(4,), activation="tanh")
+    pol = MLPPolicy(3, 2, hidden=(4,), activation="tanh", output_init_scale=1.0)
     record = torch.tensor([True, False, False, True, False, False, True])
     jobs = Jobs(7, lambda idx: torch.zeros(idx.numel(), pol.num_params), torch.arange(7), record)
     out = EpisodeStream(env, pol, jobs, LocalWork(7), torch.zeros(3), torch.ones(3), 5.0, 10).run()

@@ -10,11 +10,13 @@ from qe.evaluation.policy import MLPPolicy, aligned, stacked
     "obs, act, count", [(28, 8, 75_272), (44, 17, 81_681), (30, 8, 75_784), (46, 17, 82_193)]
 )
 def test_paper_parameter_counts(obs, act, count):
-    assert MLPPolicy(obs, act, hidden=(256, 256), activation="tanh").num_params == count
+    assert (
+        MLPPolicy(obs, act, hidden=(256, 256), activation="tanh", output_init_scale=1.0).num_params == count
+    )
 
 
 def test_batched_forward_equals_torch_modules():
-    pol = MLPPolicy(5, 3, hidden=(16, 8), activation="tanh")
+    pol = MLPPolicy(5, 3, hidden=(16, 8), activation="tanh", output_init_scale=1.0)
     gens = [torch.Generator().manual_seed(i) for i in range(4)]
     params = torch.stack([pol.init_params(g) for g in gens])
     obs = torch.randn(4, 5)
@@ -37,13 +39,13 @@ def test_batched_forward_equals_torch_modules():
 
 def test_unknown_activation():
     with pytest.raises(ValueError, match="'gelu'"):
-        MLPPolicy(3, 2, activation="gelu", hidden=(256, 256))
+        MLPPolicy(3, 2, activation="gelu", hidden=(256, 256), output_init_scale=1.0)
 
 
 @pytest.mark.parametrize("activation", ["tanh", "relu"])
 @pytest.mark.parametrize("k", [1, 3, 16])
 def test_bound_policy_gives_forward_bit_for_bit_and_takes_new_jobs_in_place(activation, k):
-    pol = MLPPolicy(7, 3, hidden=(16, 8), activation=activation)
+    pol = MLPPolicy(7, 3, hidden=(16, 8), activation=activation, output_init_scale=1.0)
     g = torch.Generator().manual_seed(k)
     params = torch.randn(k, pol.num_params, generator=g)
     obs = torch.randn(k, 7, generator=g)
@@ -64,7 +66,7 @@ SHAPES = [(28, 8, (256, 256)), (44, 17, (256, 256)), (5, 3, (7, 9))]
 def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count_or_blas_threads(obs_dim, act_dim, hidden):
     """The paper's 2 × 256 networks (and one whose slots need padding to align): episodes must not depend
     on K, the slot or the machine's cores."""
-    pol = MLPPolicy(obs_dim, act_dim, hidden=hidden, activation="tanh")
+    pol = MLPPolicy(obs_dim, act_dim, hidden=hidden, activation="tanh", output_init_scale=1.0)
     theta = pol.init_params(torch.Generator().manual_seed(0))
     obs = torch.randn(obs_dim, generator=torch.Generator().manual_seed(1))
     alone = pol(theta[None], obs[None])[0]

@@ -124,7 +124,7 @@ def test_direct_step_completes_what_step_would_and_steps_a_complete_env_bare():
     out = step(td)
     assert set(out.keys()) == set(reference.keys())
 
-    gym_env = make_gym_env(2, "qe/DeceptivePoint-v0")
+    gym_env = make_gym_env(2, "qe/DeceptivePoint-v0", ("fitness", "bc"))
     gym_step = DirectStep(gym_env)
     gym_td = gym_env.reset()
     gym_td["action"] = torch.zeros(2, 2)
@@ -135,7 +135,10 @@ def test_direct_step_completes_what_step_would_and_steps_a_complete_env_bare():
 def test_an_incomplete_torchrl_env_trains_the_same_through_the_loop():
     from qe.evaluation.policy import MLPPolicy
 
-    env, pol = HalfDoneEnv(k=3, length=4), MLPPolicy(2, 1, hidden=(4,), activation="tanh")
+    env, pol = (
+        HalfDoneEnv(k=3, length=4),
+        MLPPolicy(2, 1, hidden=(4,), activation="tanh", output_init_scale=1.0),
+    )
     params = torch.stack([pol.init_params(torch.Generator().manual_seed(i)) for i in range(5)])
     jobs = Jobs(5, lambda rows: params[rows], torch.arange(5), torch.zeros(5, dtype=torch.bool))
     ev = EpisodeStream(env, pol, jobs, LocalWork(5), torch.zeros(2), torch.ones(2), 5.0, 10).run()
@@ -149,7 +152,7 @@ def test_an_incomplete_torchrl_env_trains_the_same_through_the_loop():
 
 
 def test_reused_outputs_are_the_loops_only_while_it_runs():
-    env = make_gym_env(2, "qe/DeceptivePoint-v0")
+    env = make_gym_env(2, "qe/DeceptivePoint-v0", ("fitness", "bc"))
     task = env_task(lambda k: env, {"hidden": [4]}, max_steps=5, batch_size=2)
     evaluate(task, n=3, nan_job=None)
     assert env.reuse_outputs is False
@@ -180,7 +183,10 @@ class NaNStartEnv(HalfDoneEnv):
 def test_a_non_finite_observation_is_normalised_to_zero_and_a_large_one_clipped():
     from qe.evaluation.policy import MLPPolicy
 
-    env, pol = NaNStartEnv(k=1, length=2), MLPPolicy(2, 1, hidden=(4,), activation="tanh")
+    env, pol = (
+        NaNStartEnv(k=1, length=2),
+        MLPPolicy(2, 1, hidden=(4,), activation="tanh", output_init_scale=1.0),
+    )
     params = pol.init_params(torch.Generator().manual_seed(0))[None]
     jobs = Jobs(1, lambda rows: params[rows], torch.arange(1), torch.zeros(1, dtype=torch.bool))
     EpisodeStream(env, pol, jobs, LocalWork(1), torch.zeros(2), torch.ones(2), 5.0, 2).run()

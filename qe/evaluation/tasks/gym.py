@@ -53,9 +53,7 @@ class BatchedGymEnv(EnvBase):
 
     reuse_outputs: bool = False
 
-    def __init__(
-        self, num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
-    ) -> None:
+    def __init__(self, num_envs: int, env_id: str, info_keys: Sequence[str], **kwargs) -> None:
         super().__init__(batch_size=torch.Size([num_envs]))
         example, self.geometry = _probe(env_id, info_keys, kwargs)
         self.envs = [gym.make(env_id, **{**kwargs, "disable_env_checker": True}) for _ in range(num_envs)]
@@ -162,16 +160,12 @@ class BatchedGymEnv(EnvBase):
         super().close(raise_if_closed=raise_if_closed)
 
 
-def make_gym_env(
-    num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
-) -> BatchedGymEnv:
+def make_gym_env(num_envs: int, env_id: str, info_keys: Sequence[str], **kwargs) -> BatchedGymEnv:
     """``num_envs`` copies of a gymnasium env behind one TorchRL env (see ``BatchedGymEnv``)."""
     return BatchedGymEnv(num_envs, env_id, info_keys, **kwargs)
 
 
-def make_torchrl_gym_env(
-    num_envs: int, env_id: str, info_keys: Sequence[str] = ("fitness", "bc"), **kwargs
-) -> GymEnv:
+def make_torchrl_gym_env(num_envs: int, env_id: str, info_keys: Sequence[str], **kwargs) -> GymEnv:
     """TorchRL's ``GymEnv`` for ``env_id``, one episode at a time (``num_envs`` must be 1)."""
     if num_envs != 1:
         raise ValueError(
