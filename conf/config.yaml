@@ -6,13 +6,13 @@ defaults:
   - env: deceptive_point              # the task (conf/env/)
   - optimizer: adam
   - logger: wandb                     # wandb (offline unless logger.mode=online) | local
-  - scale: laptop                     # sets population, generations and sigma: laptop | paper
+  - scale: laptop                     # sets population and generations: laptop | paper
   - _self_
 
 seed: 0
 population: ???           # offspring per generation (set by scale)
 generations: ???          # (set by scale)
-sigma: ???                # the noise's standard deviation (set by scale)
+sigma: 0.02               # the noise's standard deviation σ (the paper's)
 mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their negatives
 center_episodes: 5        # noiseless episodes of each centre measured: center_fitness, the novelty archive, the agents' choice
 workers: auto             # evaluation processes (a gloo group on this machine); auto = every core
@@ -36,6 +36,9 @@ output:
   keep_checkpoints: 3     # checkpoints/gen_NNNNN.pt: the last few, as hard links of checkpoint.pt
 
 hydra:
+  help:
+    app_name: train.py
+    header: "QE-ES ${qe_version:}: Evolution Strategies that select for evolvability (python train.py key=value ...)"
   output_subdir: null     # .hydra/ is written by the app once the run is accepted (a refused command changes nothing)
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${objective.name}_${env.name}_s${seed}

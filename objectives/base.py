@@ -19,7 +19,5 @@ class Objective(Part, ABC):
     once it is done.
     """
 
-    name: str = "objective"
-
     @abstractmethod
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor: ...

@@ -6,7 +6,7 @@ import torch
 from torch import Tensor
 
 from qe import checks
-from qe.algorithm.shaping import centered_ranks
+from qe.shaping import centered_ranks
 
 from .base import Objective
 
@@ -32,8 +32,6 @@ class EntropyEvolvability(Objective):
     that ascends the KDE entropy H of the offspring's behaviours. The E-ES code uses w directly as
     utilities (``ScalarRanker(mode="raw")``).
     """
-
-    name = "entropy_evolvability"
 
     def __init__(self, bandwidth: float) -> None:
         self.bandwidth = checks.real("bandwidth", bandwidth, low=0.0, strict=True)

@@ -10,7 +10,5 @@ from .base import Objective
 class Fitness(Objective):
     """Score = F_i, the task's fitness of offspring i."""
 
-    name = "fitness"
-
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:
         return fitness.double()

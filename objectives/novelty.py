@@ -24,16 +24,15 @@ class Novelty(Objective):
     """N(BC_i) = mean Euclidean distance from BC_i to its k nearest archive entries (k = min(k, N)); zeros
     for an empty archive.
 
-    The archive is this objective's state (checkpointed). ``archive_add`` decides what joins it: ``center``
-    (Conti et al., the default) the BC of each new policy (the mean of its centre episodes' BCs) when it is
-    first measured: θ_t before its offspring are scored, and with a meta-population each agent's initial
-    and updated centre, as Conti et al.'s code and the QE authors' later code do; ``offspring`` every
-    offspring's BC after the generation; ``none`` nothing (``add`` by hand).
+    The archive is this objective's state (checkpointed). ``archive_add`` decides what joins it:
+    ``center`` (Conti et al.'s, as the configs set it) the BC of each new policy (the mean of its centre
+    episodes' BCs) when it is first measured: θ_t before its offspring are scored, and with a
+    meta-population each agent's initial and updated centre, as Conti et al.'s code and the QE authors'
+    later code do; ``offspring`` every offspring's BC after the generation; ``none`` nothing (``add`` by
+    hand).
     The k-nearest search is scipy's exact k-d tree (``cKDTree``): ``python -m qe.bench novelty`` measures
     it against chunked ``torch.cdist`` + ``topk`` at paper scale.
     """
-
-    name = "novelty"
 
     def __init__(self, k: int, archive_add: str) -> None:
         self.k = checks.integer("k", k, low=1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from torch import Tensor
 
 from qe import checks
-from qe.algorithm.shaping import centered_ranks
+from qe.shaping import centered_ranks
 
 from .base import Objective
 
@@ -17,8 +17,6 @@ class VarianceEvolvability(Objective):
     ``centered_bc_ranks=True`` it is Σ_d r̃_i,d² over per-dimension centered ranks of BC instead, as the
     E-ES code does (there used directly as utilities: pair it with ``ScalarRanker(mode="raw")``).
     """
-
-    name = "evolvability"
 
     def __init__(self, centered_bc_ranks: bool) -> None:
         self.centered_bc_ranks = checks.boolean("centered_bc_ranks", centered_bc_ranks)

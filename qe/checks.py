@@ -2,8 +2,8 @@
 
 A config's plain values are checked here and nowhere else: every value reaches a constructor (the
 strategy, the task, the trainer, the launch settings, ...), which checks it with these helpers. A failed
-check is a ``ValueError`` whose message starts with ``name=value``; ``qe.run.build`` puts the config key in
-front of the name, so the line a user reads names the key they set.
+check is a ``ValueError`` whose message starts with ``name=value``; ``qe.run.config.named`` puts the
+config key in front of the name, so the line a user reads names the key they set.
 """
 
 from __future__ import annotations
@@ -56,8 +56,9 @@ def choice(name: str, value: Any, options: Iterable[Any]) -> Any:
 
 def within(prefix: str, error: ValueError) -> ValueError:
     """A nested part's failed check, named below ``prefix`` (``obs_norm`` + ``clip=…`` →
-    ``obs_norm.clip=…``)."""
-    return ValueError(f"{prefix}.{error}")
+    ``obs_norm.clip=…``; a message that names no setting: ``obs_norm: …``)."""
+    text = str(error)
+    return ValueError(f"{prefix}.{text}" if re.match(r"\w+[=.]", text) else f"{prefix}: {text}")
 
 
 def settings(cls) -> list[str]:
@@ -66,18 +67,18 @@ def settings(cls) -> list[str]:
     return [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
 
 
-def keyword_error(prefix: str, cls, error: TypeError) -> ValueError | None:
+def keyword_error(prefix: str, cls, error: TypeError, given: Iterable[str] = ()) -> ValueError | None:
     """A ``TypeError`` from calling ``cls`` with a config node's keys, in one line naming the key (an
-    unknown one, or one it requires); None for any other ``TypeError``."""
+    unknown one, or one it requires) and the settings its node may hold (those not ``given`` by the code
+    that builds it); None for any other ``TypeError``."""
     text = str(error)
     name = getattr(cls, "__qualname__", getattr(cls, "__name__", ""))
     if not text.startswith((f"{name}.__init__(", f"{name}(")):
         return None  # raised deeper, by what the part called
     unknown = re.search(r"unexpected keyword argument '(\w+)'", text)
     if unknown:
-        return ValueError(
-            f"unknown config key {prefix}.{unknown.group(1)}; {cls.__name__} takes {settings(cls)}"
-        )
+        takes = [s for s in settings(cls) if s not in set(given)]
+        return ValueError(f"unknown config key {prefix}.{unknown.group(1)}; {cls.__name__} takes {takes}")
     missing = re.findall(r"'(\w+)'", text) if "required" in text and "argument" in text else []
     if missing:
         return ValueError(f"{prefix} lacks {', '.join(missing)}, which {cls.__name__} requires")
@@ -92,7 +93,7 @@ def nested(prefix: str, cls, *args, **kwargs):
     except ValueError as err:
         raise within(prefix, err) from None
     except TypeError as err:
-        named = keyword_error(prefix, cls, err)
+        named = keyword_error(prefix, cls, err, settings(cls)[: len(args)])
         if named is None:
             raise
         raise named from None

@@ -8,8 +8,6 @@ from objectives import Objective
 class ArchiveBonus(Objective):
     """F_i + ``weight`` × the distance from BC_i to the nearest archived centre BC (one per generation)."""
 
-    name = "archive_bonus"
-
     def __init__(self, weight: float = 0.5) -> None:
         self.weight = float(weight)
         self.archive = torch.zeros(0, 2, dtype=torch.float64)

@@ -16,7 +16,7 @@ task:
     directional: false
     trap: null
   max_steps: ${.make_env.max_steps}
-  batch_size: 503         # robots stepped together per worker: P = 1,000 + 5 centre episodes in one wave on 2 workers
+  batch_size: 503         # robots stepped together per worker: P = 1,000 and the centre episodes in one wave on 2 workers
   obs_record_prob: 0.01   # chance an episode's observations update the running statistics
   obs_norm: ${obs_norm}     # the running observation statistics' clip and min_var (top-level obs_norm)
   extra_keys: []

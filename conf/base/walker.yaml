@@ -11,9 +11,9 @@ task:
   max_steps: 1000         # the env truncates at 1000 steps (16.5 s) itself
   batch_size: auto        # K, the envs one worker steps together: auto times each of auto_sizes at start-up
   auto_sizes: [1, 2, 4, 8]
-  calibration_steps: 300  # env steps per size and round: about 1.5 s of Ant per worker in all
+  calibration_steps: 300  # env steps per size and round
   calibration_rounds: 4   # each size's rate is the best of its rounds, the sizes' order rotated per round
-  calibration_tolerance: 0.05  # the smallest size within 5% of the fastest (about the timing noise)
+  calibration_tolerance: 0.05  # the smallest size within 5% of the fastest (the timing noise of a shared core)
   obs_record_prob: 0.01
   obs_norm: ${obs_norm}     # the running observation statistics' clip and min_var (top-level obs_norm)
   extra_keys: []

@@ -1,5 +1,5 @@
 # @package _global_
-# Novelty beside evolvability on the deceptive Ant, as far as 2 cores allow (docs/results.md):
+# Novelty beside evolvability on the deceptive Ant, as far as 2 cores allow (docs/studies/):
 # ES, QE-ES and Conti et al.'s NS-ES, NSR-ES and NSRA-ES (M = 5 agents each) × 3 seeds; P = 100, σ 0.02,
 # 30 generations, episodes cut at 400 steps (6.6 s; falls still end them), every generation's offspring
 # kept (output.population_every=1) for the spread of their final positions. 15 runs of about 1.2 M env

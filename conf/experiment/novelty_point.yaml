@@ -1,5 +1,5 @@
 # @package _global_
-# Novelty beside evolvability on the deceptive point robot (docs/results.md): ES, QE-ES and
+# Novelty beside evolvability on the deceptive point robot (docs/studies/): ES, QE-ES and
 # Conti et al.'s NS-ES, NSR-ES and NSRA-ES (M = 5 agents each) × 10 seeds at the laptop scale (P = 1,000,
 # 200 generations, σ 0.02), the settings of the ES / QE-ES precondition study. 50 runs, with
 #   python train.py -m +experiment=novelty_point hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/novelty_point
@@ -12,7 +12,7 @@ defaults:
 progress: false
 env:
   task:
-    batch_size: 1005      # P + 5 centre episodes in one wave (one worker per job); changes the speed only
+    batch_size: 1005      # every episode of a generation in one wave (one worker per job); changes the speed only
 hydra:
   sweeper:
     params:

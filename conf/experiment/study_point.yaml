@@ -1,5 +1,5 @@
 # @package _global_
-# Point-robot study (docs/results.md): ES, E-ES, QE-ES × point, directional, deceptive × 10 seeds at the
+# Point-robot study (docs/studies/): ES, E-ES, QE-ES × point, directional, deceptive × 10 seeds at the
 # laptop scale (P = 1,000, 200 generations, σ 0.02), 90 runs, with
 #   python train.py -m +experiment=study_point hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/study_point
 defaults:
@@ -8,7 +8,7 @@ defaults:
 progress: false
 env:
   task:
-    batch_size: 1005      # P + 5 centre episodes in one wave (one worker per job); changes the speed only
+    batch_size: 1005      # every episode of a generation in one wave (one worker per job); changes the speed only
 hydra:
   sweeper:
     params:

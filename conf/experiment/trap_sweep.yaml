@@ -1,5 +1,5 @@
 # @package _global_
-# The trap-size law (docs/results.md): ES, QE-ES, E-ES and the entropy QE-ES × the deceptive point robot with
+# The trap-size law (docs/studies/): ES, QE-ES, E-ES and the entropy QE-ES × the deceptive point robot with
 # traps from the paper's proportions (width / reach 3/35 ≈ 0.086) to one as wide as the first point trap
 # (0.7), opening and depth as the paper's × 10 seeds, P = 1,000, 200 generations: 160 runs, with
 #   python train.py -m +experiment=trap_sweep hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/trap_sweep
@@ -11,7 +11,7 @@ defaults:
 progress: false
 env:
   task:
-    batch_size: 1005      # P + 5 centre episodes in one wave (one worker per job); changes the speed only
+    batch_size: 1005      # every episode of a generation in one wave (one worker per job); changes the speed only
 hydra:
   sweep:
     subdir: ${hydra.job.num}_${objective.name}_w${env.task.make_env.trap.width}_s${seed}

@@ -3,7 +3,7 @@
 defaults:
   - part@objectives.novelty: novelty
   - ranker@ranker: centered_ranks
-  - override /strategy@_global_.strategy: meta_population
+  - override /strategy@_global_.strategy: meta_population   # the top-level strategy group, chosen by this method
   - _self_
 name: novelty
 label: NS-ES

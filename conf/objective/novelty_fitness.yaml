@@ -3,7 +3,7 @@ defaults:
   - part@objectives.fitness: fitness
   - part@objectives.novelty: novelty
   - ranker@ranker: weighted
-  - override /strategy@_global_.strategy: meta_population
+  - override /strategy@_global_.strategy: meta_population   # the top-level strategy group, chosen by this method
   - _self_
 name: novelty_fitness
 label: NSR-ES

@@ -89,19 +89,24 @@ class WalkerEnv(gym.Env):
         self.motors = [names[m][0] for m in spec.motors]  # action order: the robot's motor list
         self._power = np.asarray(spec.power, dtype=np.float64)
         self.feet = [links[f] for f in spec.feet]
-        self._wall_ids = []
-        if self.deceptive:
-            for box in spec.trap:
-                shape = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=box.half_extents)
-                visual = p.createVisualShape(
-                    pybullet.GEOM_BOX, halfExtents=box.half_extents, rgbaColor=[0.55, 0.55, 0.6, 1]
-                )
-                self._wall_ids.append(p.createMultiBody(0, shape, visual, basePosition=box.center))
+        self._wall_ids = [self._add_wall(box) for box in spec.trap] if self.deceptive else []
         for j in self.joints:
             p.setJointMotorControl2(self.robot, j, pybullet.VELOCITY_CONTROL, force=0)
         self._state = p.saveState()
-        # The per-step calls, bound once: BulletClient builds a new partial on every attribute access.
-        cid = p._client
+        self._bind_calls()
+
+    def _add_wall(self, box) -> int:
+        """A static box (no mass) of the trap."""
+        p = self._p
+        shape = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=box.half_extents)
+        visual = p.createVisualShape(
+            pybullet.GEOM_BOX, halfExtents=box.half_extents, rgbaColor=[0.55, 0.55, 0.6, 1]
+        )
+        return p.createMultiBody(0, shape, visual, basePosition=box.center)
+
+    def _bind_calls(self) -> None:
+        """The per-step calls, bound once: BulletClient builds a new partial on every attribute access."""
+        cid = self._p._client
         self._set_torques = functools.partial(
             pybullet.setJointMotorControlArray,
             self.robot,

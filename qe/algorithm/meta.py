@@ -18,7 +18,7 @@ from torch import Tensor
 from objectives import Novelty
 from qe import checks
 from qe.evaluation.records import Evaluation, valid_mask
-from qe.parts import Generation, Run
+from qe.parts import Generation, Run, RunEnd
 from qe.seeding import AGENT_STREAM, generator
 
 from .es import InitParams, MakeOptimizer, Offspring, ascend, check_sampling, gradient, initial_center, sample
@@ -97,8 +97,13 @@ class MetaPopulation(Strategy):
     def start(self, run: Run) -> None:
         self._measure = run.measure
 
+    def finish(self, end: RunEnd) -> None:
+        self._measure = None  # what ``start`` gave, released with the run
+
     def measure(self, m: int, generation: int) -> None:
         """Agent m's centre episodes, seeded as ``generation``'s centre episodes."""
+        if self._measure is None:
+            raise RuntimeError("MetaPopulation measures its agents by run.measure: call start(run) first")
         agent = self.agents[m]
         agent.measured = self._measure(agent.center, self.seed, generation, self.center_episodes, f"a{m}")
 
@@ -148,7 +153,7 @@ class MetaPopulation(Strategy):
         return max(self.agents, key=Agent.fitness).center
 
     def state_dict(self) -> dict:
-        return {"center": self.center.detach().clone(), "agents": [a.state_dict() for a in self.agents]}
+        return {"agents": [a.state_dict() for a in self.agents]}
 
     def load_state_dict(self, state: dict) -> None:
         if len(state["agents"]) != len(self.agents):

@@ -10,7 +10,9 @@ Why a run falls back is measured on its saved populations (``population/gen_*.np
 offspring on both sides is re-ranked with the run's own objectives and ranker (rebuilt only from the
 project's classes or those the user trusts, ``qe.analysis.trust``), and the share of the offspring without
 the outcome in the top tenth of utilities is set against their share of the population. Where most have
-it, a top share above the population share means selection pulls the centre back.
+it, a top share above the population share means selection pulls the centre back. A method whose
+selection keeps state (a novelty archive, an adaptive weight) is not re-ranked: its config alone does not
+say how it ranked a past generation.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from qe.algorithm.selection import Selection  # noqa: E402
 from qe.evaluation.records import Evaluation  # noqa: E402
+from qe.parts import Part  # noqa: E402
 
 from .runs import Run, in_order  # noqa: E402
 from .trust import build_trusted  # noqa: E402
@@ -57,10 +60,19 @@ def selection_of(run: Run, trusted: Iterable[str] = ()) -> Selection:
     return Selection(objectives, build_trusted(cfg.objective.ranker, "objective.ranker", trusted))
 
 
-def fall_back_shares(run: Run, outcome: str, trusted: Iterable[str] = ()) -> list[dict]:
+def stateful(selection: Selection) -> bool:
+    """Whether any of the selection's parts keeps state (an archive, an adaptive weight): rebuilt from the
+    config alone, such a selection would not rank a past generation as the run did."""
+    return any(type(part).state_dict is not Part.state_dict for part in selection.parts)
+
+
+def fall_back_shares(run: Run, outcome: str, trusted: Iterable[str] = ()) -> list[dict] | None:
     """Per saved generation with offspring on both sides of the outcome: the share of the offspring
-    without it in the population and in the top tenth of utilities, under the run's own selection."""
+    without it in the population and in the top tenth of utilities, under the run's own selection
+    (None where that selection keeps state, so that its config alone does not say how it ranked)."""
     selection, out = selection_of(run, trusted), []
+    if stateful(selection):
+        return None
     for generation, arrays in run.populations():
         arrays = {k: torch.as_tensor(v) for k, v in arrays.items()}
         flag = arrays.pop(outcome).bool()
@@ -103,8 +115,9 @@ def outcome_row(runs: list[Run], outcome: str, with_fall_back: bool, trusted: It
         "runs_fell_back": int(sum(fell)),
         "fitness_mean": float(np.mean([r.final["fitness_mean"] for r in runs])),
     }
-    if with_fall_back:
-        shares = [s for r in runs for s in fall_back_shares(r, outcome, trusted) if s["not_share"] < MOSTLY]
+    snapshots = [fall_back_shares(r, outcome, trusted) for r in runs] if with_fall_back else []
+    if snapshots and all(s is not None for s in snapshots):
+        shares = [s for snaps in snapshots for s in snaps if s["not_share"] < MOSTLY]
         row["snapshots_mostly"] = len(shares)
         row["snapshots_not_over_represented"] = sum(s["not_top_share"] > s["not_share"] for s in shares)
         for name in ("not_share", "not_top_share"):
@@ -117,7 +130,9 @@ def outcome_rows(
 ) -> list[dict]:
     """One row per (value of ``by``, method), values ascending, methods in the order the runs show them."""
     rows = []
-    for value in sorted(in_order(runs, lambda r: r.value(by))):
+    values = in_order(runs, lambda r: r.value(by))
+    numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    for value in sorted(values) if numeric else values:
         at = [r for r in runs if r.value(by) == value]
         for method in in_order(at, lambda r: r.method):
             mine = sorted((r for r in at if r.method == method), key=lambda r: r.seed)
@@ -128,9 +143,12 @@ def outcome_rows(
 def outcome_figure(task: str, by: str, outcome: str, rows: list[dict], colors: dict, out_dir: Path) -> Path:
     """Per method against the swept key: (a) runs mostly with the outcome, (b) the mean final share."""
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    values = list(dict.fromkeys(r["value"] for r in rows))
+    numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    positions = {v: (float(v) if numeric else float(i)) for i, v in enumerate(values)}
     for objective in dict.fromkeys(r["objective"] for r in rows):
         mine = [r for r in rows if r["objective"] == objective]
-        x = np.array([r["value"] for r in mine], dtype=float)
+        x = np.array([positions[r["value"]] for r in mine], dtype=float)
         frac = np.array([r["runs_mostly"] / r["runs"] for r in mine])
         lo, hi = np.array([r["runs_mostly_ci95"] for r in mine]).T
         c, label = colors.get(objective), mine[0]["method"]
@@ -142,6 +160,8 @@ def outcome_figure(task: str, by: str, outcome: str, rows: list[dict], colors: d
     b.set_ylabel(f"final {outcome} share (mean ± std over seeds)")
     for ax in (a, b):
         ax.set_xlabel(by)
+        if not numeric:  # a key of names: one position each
+            ax.set_xticks(list(positions.values()), [str(v) for v in values])
         ax.set_ylim(-0.05, 1.05)
         ax.legend()
     fig.suptitle(f"{task}: {outcome} against {by}")

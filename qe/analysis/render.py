@@ -24,7 +24,7 @@ from PIL import Image
 import envs  # noqa: F401  (registers the gymnasium ids)
 from qe.evaluation.obs_norm import ObsNormalizer
 from qe.evaluation.policy import MLPPolicy, one_blas_thread
-from qe.run.trainer import FORMAT
+from qe.run.outputs import check_format
 
 from .trust import UntrustedConfig, plain
 
@@ -65,11 +65,11 @@ def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int) -> tuple:
     if missing:
         raise SystemExit(f"error: the run's config has no env.task.policy.{missing[0]}")
     policy = MLPPolicy(obs_dim, act_dim, sizes["hidden"], sizes["activation"], 1.0)  # the scale: θ0 only
-    if state.get("format") != FORMAT:
-        raise SystemExit(
-            f"error: the checkpoint is of format {state.get('format', 1)}; this version reads {FORMAT}"
-        )
-    center = state["strategy"]["center"]
+    try:
+        check_format(state)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    center = state["center"]
     if center.numel() != policy.num_params:
         raise SystemExit(
             f"error: the checkpoint's centre has {center.numel()} parameters, but the config's policy "

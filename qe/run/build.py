@@ -59,10 +59,12 @@ def settings(cfg: DictConfig) -> tuple[Launch, Outputs, Method]:
     return launch, output, method
 
 
-def build(cfg: DictConfig, processes: int = 1) -> RunParts:
-    """The parts of the run described by ``cfg``, refusing one whose ``processes`` on this machine would
-    not fit in its memory (``qe.run.budget``)."""
-    launch, output, method = settings(cfg)
+def build(
+    cfg: DictConfig, processes: int = 1, checked: tuple[Launch, Outputs, Method] | None = None
+) -> RunParts:
+    """The parts of the run described by ``cfg`` (its ``settings``, if not ``checked`` already), refusing
+    one whose ``processes`` on this machine would not fit in its memory (``qe.run.budget``)."""
+    launch, output, method = checked or settings(cfg)
     objectives = {name: build_node(cfg, f"objective.objectives.{name}") for name in cfg.objective.objectives}
     ranker = build_node(cfg, "objective.ranker")
     try:
@@ -78,7 +80,10 @@ def build(cfg: DictConfig, processes: int = 1) -> RunParts:
             check_table_size(noise_size, task.num_params)
         except ValueError as err:
             raise ConfigError(f"noise.size={noise_size}: {err}") from err
-        agents = OmegaConf.select(cfg, "strategy.agents", default=1)
+        agents = OmegaConf.select(cfg, "strategy.agents", default=1)  # a meta-population's centres
+        agents = (
+            agents if checks.is_integer(agents) and agents > 0 else 1
+        )  # (a bad one: its constructor says)
         population = cfg.population if checks.is_integer(cfg.population) else 0
         try:  # before the noise table is built: it may be the part that does not fit
             budget.check_generation(task, population, task.num_params, agents, noise_size, processes)

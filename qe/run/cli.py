@@ -19,7 +19,7 @@ from hydra.errors import InstantiationException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from qe import stopping
+from qe import __version__, stopping
 
 from . import portable
 from .config import ConfigError, check_group_choices
@@ -27,6 +27,8 @@ from .evaluator import EvaluationError
 from .launch import train
 from .loggers import LoggerError
 from .outputs import OutputError, RunOutputs, atomic_write
+
+OmegaConf.register_new_resolver("qe_version", lambda: __version__, replace=True)  # for --help's header
 
 
 def jobs_at_once(n_jobs: int | None, cores: int) -> int:

@@ -9,6 +9,7 @@ import re
 from collections.abc import Iterable, Iterator
 from functools import cache
 from importlib.resources import files
+from pathlib import Path
 from typing import Any
 
 from hydra.errors import InstantiationException
@@ -35,19 +36,43 @@ def groups() -> tuple[str, ...]:
     return (*chosen, "experiment")
 
 
-def group_options(group: str) -> list[str]:
-    """The options of a config group: the YAML files in ``conf/<group>/``."""
-    return sorted(p.name[:-5] for p in files("conf").joinpath(group).iterdir() if p.name.endswith(".yaml"))
+def group_options(group: str, searchpath: Iterable[str] = ()) -> list[str]:
+    """The options of a config group: the YAML files in ``conf/<group>/``, and in ``<dir>/<group>/`` of
+    each ``file://<dir>`` of ``searchpath`` (``hydra.searchpath``: configs of the user's own)."""
+    folders = [files("conf").joinpath(group)]
+    for entry in searchpath:
+        scheme, _, where = entry.partition("://")
+        if scheme == "file":
+            folders.append(Path(where) / group)
+        elif scheme == "pkg":
+            folders.append(files(where.replace("/", ".")).joinpath(group))
+    names = {p.name[:-5] for f in folders if f.is_dir() for p in f.iterdir() if p.name.endswith(".yaml")}
+    return sorted(names)
+
+
+def searchpath(overrides: Iterable[str]) -> list[str]:
+    """The ``hydra.searchpath`` a command line gives (its ``file://`` and ``pkg://`` entries)."""
+    for arg in overrides:
+        key, sep, value = arg.lstrip("+").partition("=")
+        if sep and key == "hydra.searchpath":
+            return [v.strip().strip("'\"") for v in value.strip("[]").split(",") if v.strip()]
+    return []
+
+
+CONFIG_DIR_FLAGS = {"--config-dir", "-cd", "--config-path", "-cp"}  # configs this check cannot see
 
 
 def check_group_choices(overrides: Iterable[str]) -> None:
     """``objective=foo`` (or a sweep ``objective=a,foo``) naming no option of the group: a one-line error
     listing the options, before Hydra composes anything."""
+    overrides = list(overrides)
+    extra = searchpath(overrides)
+    elsewhere = any(arg.split("=")[0] in CONFIG_DIR_FLAGS for arg in overrides)
     for arg in overrides:
         key, sep, value = arg.lstrip("+").partition("=")
-        if not sep or key not in groups() or "(" in value:
+        if not sep or key not in groups() or "(" in value or elsewhere:
             continue
-        options = group_options(key)
+        options = group_options(key, extra)
         for choice in value.split(","):
             if choice.strip() not in options:
                 raise ConfigError(f"unknown {key} {choice.strip()!r}; choose one of {options}")
@@ -120,11 +145,11 @@ def source_key(cfg: DictConfig, path: str, name: str) -> str:
     return ".".join([*parent, target])
 
 
-def named(cfg: DictConfig, path: str, cls, error: Exception) -> ConfigError:
+def named(cfg: DictConfig, path: str, cls, error: Exception, given: Iterable[str] = ()) -> ConfigError:
     """A constructor's refusal of the node at ``path`` in one line naming the config key: a failed check
     (``name=value ...``) at the key the user sets, an unknown or missing key, or what it raised."""
     if isinstance(error, TypeError):
-        keyword = checks.keyword_error(path, cls, error) if cls is not None else None
+        keyword = checks.keyword_error(path, cls, error, given) if cls is not None else None
         if keyword is not None:
             return ConfigError(str(keyword))
     text = str(error).splitlines()[0] if str(error) else type(error).__name__
@@ -165,6 +190,6 @@ def build_node(cfg: DictConfig, path: str, **runtime: Any) -> Any:
         return instantiate(node, **runtime)
     except InstantiationException as err:
         cause = err.__cause__ if err.__cause__ is not None else err
-        raise named(cfg, path, cls, cause) from err
+        raise named(cfg, path, cls, cause, runtime) from err
     except (ValueError, TypeError) as err:
-        raise named(cfg, path, cls, err) from err
+        raise named(cfg, path, cls, err, runtime) from err

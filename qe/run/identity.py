@@ -23,6 +23,8 @@ RESUMABLE = (
     "progress",
     "resume",
     "logger",
+    "objective.label",
+    "objective.color",
     "output",
     "env.task.batch_size",
     "env.task.auto_sizes",

@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from qe import stopping
 
 from . import budget, portable
-from .build import RunParts, build
+from .build import RunParts, build, settings
 from .config import ConfigError
 from .distributed import (
     DistContext,
@@ -36,8 +36,8 @@ from .distributed import (
 )
 from .evaluator import EvaluationError
 from .identity import differences, rank_identity, rank_mismatch, run_identity
-from .outputs import DirectoryInUse, RunLock, RunOutputs
-from .trainer import FORMAT, Trainer
+from .outputs import DirectoryInUse, RunLock, RunOutputs, check_format
+from .trainer import Trainer
 
 LOG = "cli.log"  # Hydra's job log in the run directory (the app's module is qe/run/cli.py)
 LOOPBACK = "lo0" if sys.platform == "darwin" else "lo"  # the loopback interface's name
@@ -113,12 +113,10 @@ def check_resume(cfg: DictConfig, outputs: RunOutputs) -> dict | None:
             f"{outputs.dir} holds {held}, so it cannot be resumed, and nothing there is changed; "
             "start the run elsewhere (hydra.run.dir=...)"
         )
-    if state.get("format") != FORMAT:
-        raise ConfigError(
-            f"{outputs.dir} holds a checkpoint of format {state.get('format', 1)}, written by an earlier "
-            f"version of this framework; this one reads format {FORMAT}: start the run elsewhere "
-            "(hydra.run.dir=...)"
-        )
+    try:
+        check_format(state)
+    except ValueError as err:
+        raise ConfigError(f"{outputs.dir}: {err}: start the run elsewhere (hydra.run.dir=...)") from err
     differ = differences(state["config"], run_identity(cfg))
     if differ:
         raise ConfigError(
@@ -166,18 +164,17 @@ def train(
         torchrun = under_torchrun()
     except ValueError as err:
         raise ConfigError(str(err)) from err
-    from .build import settings
-
-    launch, _, _ = settings(cfg)
+    checked = settings(cfg)
+    launch = checked[0]
     if launch.portable:
         try:
             portable.check_pinned()
         except ValueError as err:
             raise ConfigError(str(err)) from err
     world = int(os.environ["WORLD_SIZE"]) if torchrun else resolve_workers(launch.workers, concurrent_jobs)
-    parts = build(cfg, budget.processes_here(world))
+    parts = build(cfg, budget.processes_here(world), checked)
     if int(os.environ.get("RANK", "0")) == 0:
-        budget.announce_size(parts.task, cfg.population + cfg.strategy.center_episodes, world)
+        budget.announce_size(parts.task, cfg.population, world)
     if torchrun:
         return _train_torchrun(cfg, run_dir, parts, accepted)
     state, lock = claim(cfg, run_dir, accepted)

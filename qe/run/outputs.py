@@ -27,6 +27,16 @@ METRICS = "metrics.jsonl"
 CHECKPOINT = "checkpoint.pt"
 LOCK = "run.lock"
 GEOMETRY = "geometry.json"  # what the task draws on its plots (``Task.geometry``), as plain data
+FORMAT = 2  # of the checkpoint: a checkpoint of another format is refused, naming the one it holds
+
+
+def check_format(state: dict) -> None:
+    """``ValueError`` for a checkpoint of another format (an earlier version of this framework's)."""
+    if state.get("format") != FORMAT:
+        raise ValueError(
+            f"the checkpoint is of format {state.get('format', 1)}, written by an earlier version of this "
+            f"framework; this one reads format {FORMAT}"
+        )
 
 
 class DirectoryInUse(RuntimeError):
@@ -155,14 +165,16 @@ def atomic_write(path: Path, write) -> None:
 class RunOutputs:
     """Everything a run writes, relative to its (Hydra) run directory."""
 
-    def __init__(self, run_dir: str | Path, keep_checkpoints: int = 3) -> None:
+    def __init__(self, run_dir: str | Path, keep_checkpoints: int | None = None) -> None:
+        """``keep_checkpoints``: how many past checkpoints ``save_checkpoint`` keeps (the run's
+        ``output.keep_checkpoints``); None for a reader, which saves none."""
         self.dir = Path(run_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.population_dir = self.dir / "population"
         self.metrics_path = self.dir / METRICS
         self.checkpoint_path = self.dir / CHECKPOINT
         self.checkpoints_dir = self.dir / "checkpoints"
-        self.keep_checkpoints = int(keep_checkpoints)
+        self.keep_checkpoints = keep_checkpoints or 0
         self.loaded_from: Path | None = None  # the file ``load_checkpoint`` read
 
     def lock(self) -> RunLock:
@@ -188,10 +200,6 @@ class RunOutputs:
     def write_metrics(self, rows: list[dict]) -> None:
         """metrics.jsonl holding exactly ``rows`` (on resume: the rows the checkpoint covers)."""
         atomic_write(self.metrics_path, lambda p: p.write_text("".join(map(metrics_line, rows))))
-
-    def truncate_metrics(self, generations: int) -> None:
-        """Keep the rows of generations < ``generations`` (resuming a checkpoint that carries no rows)."""
-        self.write_metrics([r for r in self.read_metrics() if r["generation"] < generations])
 
     def save_population(self, generation: int, arrays: dict[str, torch.Tensor]) -> Path:
         self.population_dir.mkdir(exist_ok=True)

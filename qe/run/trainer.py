@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from qe import checks, stopping
+from qe import __version__, checks, stopping
 from qe.algorithm.selection import Selection
 from qe.algorithm.strategy import Strategy
 from qe.evaluation.records import Evaluation, valid_mask
@@ -24,13 +24,12 @@ from qe.parts import Generation, Part, Run, RunEnd
 from .distributed import DistContext
 from .evaluator import EvaluationError, Evaluator
 from .figures import final_position_histogram
-from .outputs import RunOutputs
+from .outputs import FORMAT, RunOutputs, check_format
 
 # The metrics row's entries measured on the clock (they differ between runs of the same seeds):
 # ``eval_balance`` is the mean over ranks of their busy seconds in the generation's evaluation over the
 # longest's (1 with one rank; the generation waits for the last rank, so 1 − it is the tail's idle share).
 TIMING_KEYS = ("wall_s", "steps_per_s", "eval_balance")
-FORMAT = 2  # of the checkpoint: a checkpoint of another format is refused, naming the one it holds
 
 
 def population_metrics(ev: Evaluation) -> dict:
@@ -211,11 +210,14 @@ class Trainer:
                 end.checkpoint = Path(self.outputs.checkpoint_path)
         for part in [*self.parts, self.logger]:
             part.finish(end)
+        self.evaluator.on_measured = None  # the run is over: release the cycle trainer ↔ evaluator now
 
     def state_dict(self) -> dict:
         return {
             "format": FORMAT,
+            "version": __version__,
             "generation": self.generation,
+            "center": self.strategy.center.detach().clone(),  # the policy to show (qe.analysis.render)
             "strategy": self.strategy.state_dict(),
             "task": self.task.state_dict(),
             "selection": self.selection.state_dict(),
@@ -227,10 +229,12 @@ class Trainer:
         }
 
     def load_state_dict(self, state: dict) -> None:
+        check_format(state)
         self.strategy.load_state_dict(state["strategy"])
         self.task.load_state_dict(state["task"])
         self.selection.load_state_dict(state["selection"])
-        self.logger.load_state_dict(state["logger"])
+        if self.is_main:  # the tracker records on the main rank alone
+            self.logger.load_state_dict(state["logger"])
         self.generation, self.env_steps, self.wall_s = (
             state["generation"],
             state["env_steps"],

@@ -79,7 +79,7 @@ def test_agent_state_round_trips_and_the_centre_to_show_is_the_fittest_measured(
     other.load_state_dict(meta.state_dict())
     assert torch.equal(other.agents[1].center, meta.agents[1].center)
     assert torch.equal(other.agents[1].measured.bc, meta.agents[1].measured.bc)
-    assert torch.equal(meta.state_dict()["center"], meta.agents[1].center)
+    assert torch.equal(meta.center, meta.agents[1].center)
     with pytest.raises(ValueError, match="holds 2 agents, not 1"):
         population([[[0.0, 0.0]]], [[0.0, 0.0]]).load_state_dict(meta.state_dict())
     for agent in meta.agents:  # a checkpoint of generation 0, written before any centre was measured

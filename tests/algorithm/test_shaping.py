@@ -1,6 +1,6 @@
 import torch
 
-from qe.algorithm.shaping import centered_ranks
+from qe.shaping import centered_ranks
 
 
 def test_centered_ranks_span_and_order():

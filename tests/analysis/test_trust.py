@@ -89,11 +89,11 @@ def test_a_payload_in_a_runs_objectives_is_refused_and_never_runs(snapshot_run, 
 
 def test_a_target_the_user_trusts_is_built(snapshot_run):
     cfg = OmegaConf.load(snapshot_run / ".hydra" / "config.yaml")
-    cfg.objective.objectives.fitness = {"_target_": "tests.stateful_objectives.ArchiveBonus", "weight": 0.5}
+    cfg.objective.objectives.fitness = {"_target_": "docs.examples.spread.Spread"}
     OmegaConf.save(cfg, snapshot_run / ".hydra" / "config.yaml")
-    with pytest.raises(UntrustedConfig, match="tests.stateful_objectives.ArchiveBonus"):
+    with pytest.raises(UntrustedConfig, match="docs.examples.spread.Spread"):
         shares(snapshot_run)
-    [row] = shares(snapshot_run, trusted=("tests.stateful_objectives.ArchiveBonus",))
+    [row] = shares(snapshot_run, trusted=("docs.examples.spread.Spread",))
     assert row["generation"] == 1
 
 

@@ -2,7 +2,7 @@ import pytest
 import torch
 
 from objectives import EntropyEvolvability, Fitness, VarianceEvolvability, kde_entropy
-from qe.algorithm.shaping import centered_ranks
+from qe.shaping import centered_ranks
 
 
 def test_fitness_is_the_fitness():

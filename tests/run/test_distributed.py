@@ -28,7 +28,7 @@ def free_port() -> int:
 
 def outcome(run_dir):
     rows = RunOutputs(run_dir).read_metrics()
-    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["strategy"]["center"]
+    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["center"]
     return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows], center
 
 

@@ -28,7 +28,7 @@ SLOW_ENOUGH = [*FAST, "generations=12", "population=200"]  # ~0.1 s a generation
 
 def outcome(run_dir):
     rows = RunOutputs(run_dir).read_metrics()
-    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["strategy"]["center"]
+    center = torch.load(run_dir / "checkpoint.pt", weights_only=False)["center"]
     return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows], center
 
 

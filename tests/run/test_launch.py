@@ -1,4 +1,4 @@
-"""A run directory holds one run (issue 14): a resume of another config, a second live run, unreadable
+"""A run directory holds one run: a resume of another config, a second live run, unreadable
 checkpoints and bad values are each refused with one line and exit 2, and leave every file as it was; a
 resume loses and doubles no metrics row."""
 

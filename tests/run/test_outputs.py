@@ -1,4 +1,4 @@
-"""RunOutputs: metrics appended a line at a time, cut lines, truncation, atomic checkpoints, fallbacks."""
+"""RunOutputs: metrics appended a line at a time, cut lines, rewritten rows, atomic checkpoints, fallbacks."""
 
 import numpy as np
 import torch
@@ -6,12 +6,12 @@ import torch
 from qe.run.outputs import RunOutputs
 
 
-def test_metrics_append_read_and_truncate(tmp_path):
-    out = RunOutputs(tmp_path)
+def test_metrics_append_read_and_rewrite(tmp_path):
+    out = RunOutputs(tmp_path, keep_checkpoints=0)
     for g in range(4):
         out.append_metrics({"generation": g, "fitness_mean": g / 2})
     assert [r["generation"] for r in out.read_metrics()] == [0, 1, 2, 3]
-    out.truncate_metrics(2)
+    out.write_metrics(out.read_metrics()[:2])  # what a resume does, from the checkpoint's rows
     assert out.read_metrics() == [
         {"generation": 0, "fitness_mean": 0.0},
         {"generation": 1, "fitness_mean": 0.5},
@@ -19,12 +19,12 @@ def test_metrics_append_read_and_truncate(tmp_path):
 
 
 def test_a_metrics_line_cut_short_is_left_out(tmp_path):
-    out = RunOutputs(tmp_path)
+    out = RunOutputs(tmp_path, keep_checkpoints=0)
     out.append_metrics({"generation": 0})
     with open(out.metrics_path, "a") as f:
         f.write('{"generation": 1, "fit')
     assert out.read_metrics() == [{"generation": 0}]
-    out.truncate_metrics(5)  # what a resume does: the cut line is dropped from the file
+    out.write_metrics(out.read_metrics())  # a resume rewrites the rows it holds: the cut line goes
     assert out.metrics_path.read_text() == '{"generation": 0}\n'
 
 

@@ -1,17 +1,97 @@
-"""The trainer's checkpoint is composed of its parts' states; a resume restores every part, and a resume
-of another seed or method is refused."""
+"""The trainer: one loop for every strategy, built directly from parts (no config) and from configs; its
+checkpoint is composed of its parts' states, a resume restores every part, and a resume of another seed
+or method is refused."""
+
+import copy
 
 import pytest
 import torch
 
+from objectives import Fitness, Novelty
+from qe.algorithm.meta import MetaPopulation
+from qe.algorithm.noise import NoiseTable
+from qe.algorithm.open_es import OpenES
+from qe.algorithm.rankers import ScalarRanker, WeightedRanker
+from qe.algorithm.selection import Selection
+from qe.evaluation.tasks import FunctionTask
 from qe.run.config import ConfigError
 from qe.run.launch import train
 from qe.run.outputs import RunOutputs
-from qe.run.trainer import TIMING_KEYS
+from qe.run.trainer import TIMING_KEYS, Trainer
 from qe.seeding import INIT_STREAM, generator
 from tests.conftest import POINT_FAST, run_cli
 
 STATEFUL = ("objective=es", "objective.objectives.fitness._target_=tests.stateful_objectives.ArchiveBonus")
+
+
+def direct_trainer(strategy_cls=OpenES, generations=4, **strategy_kwargs) -> Trainer:
+    """A trainer built from parts in Python, as a user composing their own run would: ES on a function."""
+    task = FunctionTask("envs.functions:sphere", dim=6, init_std=1.0)
+    objectives = {"fitness": Fitness()}
+    kwargs = (
+        {"novelty": objectives.setdefault("novelty", Novelty(k=3, archive_add="center"))}
+        if strategy_kwargs
+        else {}
+    )
+    strategy = strategy_cls(
+        **strategy_kwargs,
+        **kwargs,
+        population=40,
+        sigma=0.1,
+        mirrored=True,
+        center_episodes=2,
+        seed=0,
+        noise=NoiseTable(10_000, seed=1),
+        optimizer=ADAM,
+        init_params=task.init_params,
+    )
+    ranker = WeightedRanker([1.0, 0.0]) if strategy_kwargs else ScalarRanker(mode="centered_ranks")
+    return Trainer(
+        strategy, task, Selection(objectives, ranker), generations, population_every=2, progress=False
+    )
+
+
+def ADAM(params):
+    return torch.optim.Adam(params, lr=0.05)
+
+
+def test_a_trainer_built_from_parts_runs_its_loop_and_ascends():
+    trainer = direct_trainer()
+    trainer.start()
+    rows = trainer.run()
+    assert [r["generation"] for r in rows] == [0, 1, 2, 3] and trainer.generation == 4
+    assert rows[-1]["fitness_mean"] > rows[0]["fitness_mean"]  # sphere: towards θ = 1
+    assert rows[-1]["env_steps"] == 0 and rows[-1]["invalid_episodes"] == 0  # a function task: no env steps
+    assert trainer.outputs is None and trainer.state_dict()["generation"] == 4
+
+
+def test_the_same_loop_runs_a_meta_population_and_measures_each_centre_once():
+    trainer = direct_trainer(MetaPopulation, generations=3, agents=3)
+    trainer.start()
+    rows = trainer.run()
+    novelty = trainer.selection.objectives["novelty"]
+    # each agent's θ0, then each generation's updated centre: every measurement observed once
+    assert [r["novelty_archive_size"] for r in rows] == [4.0, 5.0, 6.0] and len(novelty.archive) == 6
+    assert {r["agent"] for r in rows} <= {0, 1, 2}
+
+
+def test_a_trainers_state_resumes_a_fresh_one_exactly():
+    full = direct_trainer(generations=4)
+    full.start()
+    full.run()
+    cut = direct_trainer(generations=2)
+    cut.start()
+    cut.run()
+    resumed = direct_trainer(generations=4)
+    resumed.load_state_dict(copy.deepcopy(cut.state_dict()))  # as torch.save and torch.load give it
+    resumed.start()
+    resumed.run()
+    assert rows_of_trainer(resumed) == rows_of_trainer(full)
+    assert torch.equal(resumed.strategy.center, full.strategy.center)
+
+
+def rows_of_trainer(trainer):
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in trainer.rows]
 
 
 def rows_of(trainer):
@@ -23,7 +103,7 @@ def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):
     trainer = train(cfg, str(tmp_path))
     state = RunOutputs(tmp_path).load_checkpoint()
     assert state["format"] == 2 and state["generation"] == 3 and state["config"]["seed"] == 0
-    assert torch.equal(state["strategy"]["center"], trainer.strategy.center)
+    assert torch.equal(state["center"], trainer.strategy.center)
     assert (
         state["config"]["objective.objectives.fitness._target_"] == "tests.stateful_objectives.ArchiveBonus"
     )

@@ -1,12 +1,12 @@
-"""The deceptive point robot's outcome, as the study measured it (docs/results.md, issue 12).
+"""The deceptive point robot's outcome, as the study measured it (docs/studies/paper.md).
 
 In the study (unicycle robot, the paper-proportioned trap, P = 1,000, σ 0.02, 200 generations, seeds 0–9),
 ES stayed pinned at the front wall in every seed (never more than 0.3% of a generation past it), while
 QE-ES spread its offspring inside the trap from the first generations and, later, got a majority past the
 wall in 6 of 10 seeds. The check reruns the first 30 generations of seeds 0–2 and of QE-ES seed 6, the seed
 that got out first in the study, one test per seed so that the suite's processes share them. The study ran
-on torch's ``baddbmm`` policy products; since issue 15 the policies run on numpy's (other rounding, so
-other samples of the same runs), and the figures below were measured again on them (ES's did not change
+on torch's ``baddbmm`` policy products; the policies now run on numpy's (other rounding, so other
+samples of the same runs), and the figures below were measured again on them (ES's did not change
 in the digits given). Asserted with a margin of 4× or more except where said:
 
 - ES, seeds 0–2: largest escaped fraction 0, 0, 0.002 (asserted ≤ 0.01); population mean fitness at

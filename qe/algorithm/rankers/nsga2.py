@@ -23,7 +23,7 @@ def pareto_fronts(scores: np.ndarray) -> np.ndarray:
     return rank
 
 
-def crowding_distance(scores: np.ndarray, front: np.ndarray, normalization: str = "population") -> np.ndarray:
+def crowding_distance(scores: np.ndarray, front: np.ndarray, normalization: str) -> np.ndarray:
     """NSGA-II crowding distance of every point within its own front.
 
     Per objective, a front's points are sorted by value (ties by index); the two ends get ∞ and the
@@ -58,8 +58,9 @@ def crowding_distance(scores: np.ndarray, front: np.ndarray, normalization: str 
 class NSGA2Ranker(Ranker):
     """Order by front ascending, then crowding distance descending, then index; u = linspace(+0.5, −0.5).
 
-    Each offspring (both mirrors) is its own point. ``normalization`` chooses the range that
-    crowding distances are divided by: ``population`` (the QE-ES code, default) or ``front``.
+    Each offspring (both mirrors) is its own point. ``normalization`` chooses the range that crowding
+    distances are divided by: ``population`` (the QE-ES code's, as the configs set it) or ``front``
+    (textbook NSGA-II).
     """
 
     objectives = (2, None)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from torch import Tensor
 
 from qe import checks
-from qe.algorithm.shaping import centered_ranks
+from qe.shaping import centered_ranks
 
 from .base import Ranker
 

@@ -9,9 +9,9 @@ import torch
 from torch import Tensor
 
 from qe import checks
-from qe.algorithm.shaping import centered_ranks
 from qe.evaluation.records import valid_mask
 from qe.parts import Generation
+from qe.shaping import centered_ranks
 
 from .base import Ranker
 

@@ -63,7 +63,10 @@ class EnvTask(Task):
         self.obs_record_prob = float(obs_record_prob)
         self.extra_keys = tuple(extra_keys)
         self._env: EnvBase | None = None
-        probe = self.env
+        try:
+            probe = self.env
+        except ValueError as err:  # the env's own check of its settings
+            raise checks.within("make_env", err) from None
         obs_dim = probe.observation_spec["observation"].shape[-1]
         act_dim = probe.action_spec.shape[-1]
         self.policy = checks.nested("policy", MLPPolicy, obs_dim, act_dim, **policy)
@@ -152,9 +155,7 @@ class EnvTask(Task):
         ).run()
 
 
-def calibrate_slots(
-    task: EnvTask, sizes: Sequence[int], steps: int, tolerance: float = 0.05, rounds: int = 4
-) -> tuple:
+def calibrate_slots(task: EnvTask, sizes: Sequence[int], steps: int, tolerance: float, rounds: int) -> tuple:
     """(K, rates, env): the smallest slot count of ``sizes`` whose env-steps/s rate on this core is within
     ``tolerance`` of the fastest's (timing noise on a shared machine is about that large, and fewer
     slots interleave fewer worlds and hold less memory), the best of ``rounds`` rates for each size,

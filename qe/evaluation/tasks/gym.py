@@ -1,6 +1,6 @@
 """Gymnasium environments as TorchRL envs: K copies stepped behind one TensorDict, or TorchRL's GymEnv.
 
-``make_gym_env`` (the trainer's default for the robots) is a TorchRL ``EnvBase`` of this project over K
+``make_gym_env`` (what the robots' configs use) is a TorchRL ``EnvBase`` of this project over K
 gymnasium envs: one TensorDict per step for all K, slots reset alone with their own seeds, finished slots
 left alone. ``make_torchrl_gym_env`` is TorchRL's own ``GymEnv`` wrapper, one episode at a time.
 Both read the episode's ``fitness``, ``bc`` (and other ``info_keys``) from the env's ``info``.

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 
+from qe.evaluation.records import Evaluation
 from qe.parts import Generation, Part, Run, RunEnd
 
 log = logging.getLogger("qe")
@@ -50,6 +51,9 @@ class GuardedLogger(Logger):
                 f"the logger ({type(self.inner).__name__}) failed in {what} ({type(err).__name__}: {first}) "
                 "and records nothing more; the run goes on, its directory holds every output"
             )
+
+    def observe(self, center: Evaluation, generation: int) -> None:
+        self._guard("observe", lambda: self.inner.observe(center, generation))
 
     def update(self, gen: Generation) -> None:
         self._guard("update", lambda: self.inner.update(gen))

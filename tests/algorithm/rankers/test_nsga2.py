@@ -80,7 +80,7 @@ def test_crowding_order_inside_one_front():
     s = np.array([[0.0, 10.0], [1.0, 9.0], [1.1, 8.9], [5.0, 5.0], [9.0, 1.0], [10.0, 0.0], [1.2, 8.8]])
     front = pareto_fronts(s)
     assert (front == 0).all()
-    crowd = crowding_distance(s, front)
+    crowd = crowding_distance(s, front, "population")
     assert np.isinf(crowd[[0, 5]]).all() and np.isfinite(crowd[[1, 2, 3, 4, 6]]).all()
     order = NSGA2Ranker(normalization="population").order(torch.from_numpy(s)).tolist()
     assert order[:2] == [0, 5]
@@ -102,7 +102,7 @@ def test_constant_objective_gives_no_nan():
     u = NSGA2Ranker(normalization="population")(s)
     assert torch.isfinite(u).all()
     assert int(u.argmax()) == 9
-    crowd = crowding_distance(s.numpy(), pareto_fronts(s.numpy()))
+    crowd = crowding_distance(s.numpy(), pareto_fronts(s.numpy()), "population")
     assert not np.isnan(crowd).any()
 
 

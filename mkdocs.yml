@@ -1,0 +1,68 @@
+site_name: QE-ES
+site_description: Evolution Strategies that select for evolvability (ES, E-ES, QE-ES) and novelty
+docs_dir: docs
+strict: true
+validation:
+  anchors: warn  # a link to a missing heading fails the strict build
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Concepts: concepts.md
+  - How-to guides:
+      - An objective: how-to/objective.md
+      - A stateful objective: how-to/stateful-objective.md
+      - A ranker: how-to/ranker.md
+      - A strategy: how-to/strategy.md
+      - A task: how-to/task.md
+      - Sweeps and W&B: how-to/sweeps.md
+      - Several machines: how-to/machines.md
+      - Stopping, resuming, faults: how-to/faults.md
+      - Rendering a policy: how-to/render.md
+  - Environments: environments.md
+  - Configuration: configuration.md
+  - Studies:
+      - Overview: studies/index.md
+      - The paper's experiments: studies/paper.md
+      - The trap-size law: studies/trap-size-law.md
+      - Novelty beside evolvability: studies/novelty.md
+      - Why QE-ES falls back: studies/fall-back.md
+  - Benchmarks: benchmarks.md
+  - API reference:
+      - Parts and the run: reference/run.md
+      - Strategies: reference/strategies.md
+      - Objectives and rankers: reference/selection.md
+      - Tasks and evaluation: reference/evaluation.md
+      - Environments: reference/envs.md
+      - Analysis: reference/analysis.md
+  - Changelog: changelog.md
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: ["."]
+          options:
+            show_source: false
+            members_order: source
+            docstring_style: google
+            show_root_heading: true
+            show_signature_annotations: true
+            separate_signature: true
+exclude_docs: |
+  examples/
+  __init__.py
+  studies/*.py

@@ -1,0 +1,37 @@
+"""The throughput benchmark's output (not its speed)."""
+
+import json
+
+import pytest
+
+from tests.bench.rates import assert_ratio_of_rounded_rates
+
+
+def test_throughput_benchmark_reports_every_figure(capsys):
+    from qe.bench.throughput import main as bench_throughput
+
+    args = ["--robots", "ant", "--episodes", "4", "--steps", "100", "--generations", "2", "--rounds", "1"]
+    args += ["--sweep", "2"]
+    results = bench_throughput(args)
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert json.loads(lines[-1]) == results
+    required = ("ratio_1w", "scaling_2w", "update_s_paper", "peak_rss_mib", "bytes_per_gen_p10000")
+    per_robot = ("ant_ratio_1w_batch_2", "ant_bytes_per_gen", "ant_bare_1core_k_worlds_steps_per_s")
+    for key in (*required, *per_robot):
+        assert results[key] > 0
+    assert results["ant_batch"] in (1, 2, 4, 8)  # batch_size auto chose one of walker.yaml's auto_sizes
+    assert results["ratio_1w"] == results["ant_ratio_1w"]
+    assert results["scaling_2w"] == results["ant_scaling_2w"]
+    assert 0 < results["ant_eval_balance_2w"] <= 1
+    train = results["ant_train_1w_steps_per_s"]
+    assert_ratio_of_rounded_rates(results["ant_ratio_1w"], train, results["ant_bare_1core_steps_per_s"])
+    bare_worlds = results["ant_bare_1core_k_worlds_steps_per_s"]
+    assert_ratio_of_rounded_rates(results["ant_ratio_1w_vs_k_worlds"], train, bare_worlds)
+
+
+def test_throughput_benchmark_refuses_a_single_generation(capsys):
+    from qe.bench.throughput import main as bench_throughput
+
+    with pytest.raises(SystemExit) as exit_:
+        bench_throughput(["--generations", "1"])
+    assert exit_.value.code == 2 and "--generations 1: at least 2" in capsys.readouterr().err

@@ -1,0 +1,84 @@
+"""Every example of the docs is a file, run here: each how-to's code, trained for a few generations."""
+
+import re
+from pathlib import Path
+
+import pytest
+import torch
+
+from qe.run.outputs import RunOutputs
+from qe.run.trainer import TIMING_KEYS
+from tests.conftest import FAST, POINT_FAST, ROOT, run_cli
+
+EXAMPLES = ROOT / "docs" / "examples"
+SEARCH = f"hydra.searchpath=[file://{EXAMPLES / 'conf'}]"
+
+
+def example_blocks(page: Path) -> list[tuple[str, str]]:
+    """(path, code) of every block a page marks ``<!-- example: path -->``."""
+    found = re.findall(r"<!-- example: (\S+) -->\n```\w*\n(.*?)```", page.read_text(), flags=re.S)
+    return [(path, code) for path, code in found]
+
+
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_example_a_page_shows_is_the_file_the_tests_run(page):
+    for path, code in example_blocks(page):
+        assert (ROOT / path).read_text() == code, f"{page.name} shows another {path} than the file"
+
+
+def rows(run_dir: Path) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in RunOutputs(run_dir).read_metrics()]
+
+
+def train(tmp_path, *args, name="run"):
+    out = run_cli(SEARCH, *args, f"hydra.run.dir={tmp_path / name}")
+    assert out.returncode == 0, out.stderr
+    return rows(tmp_path / name)
+
+
+def test_the_objective_how_to_trains_its_method(tmp_path):
+    got = train(tmp_path, "objective=quality_spread", *POINT_FAST)
+    assert len(got) == 3 and got[-1]["evolvability"] > 0
+
+
+def test_the_stateful_objective_keeps_its_archive_through_a_resume(tmp_path):
+    full = train(tmp_path, "objective=archive_bonus", *POINT_FAST, "generations=4", name="full")
+    train(tmp_path, "objective=archive_bonus", *POINT_FAST, "generations=2", name="cut")
+    resumed = train(tmp_path, "objective=archive_bonus", *POINT_FAST, "generations=4", name="cut")
+    assert resumed == full and [r["fitness_archive_size"] for r in full] == [1.0, 2.0, 3.0, 4.0]
+
+
+def test_the_ranker_how_to_trains_and_refuses_one_objective(tmp_path):
+    assert len(train(tmp_path, "objective=borda_evolvability", *POINT_FAST)) == 3
+    out = run_cli(SEARCH, "objective=borda_evolvability", "~objective.objectives.evolvability", *POINT_FAST,
+                  f"hydra.run.dir={tmp_path / 'one'}")  # fmt: skip
+    assert out.returncode == 2 and "BordaRanker ranks at least 2 objectives, got 1" in out.stderr
+
+
+def test_the_strategy_how_to_fills_its_grid_and_resumes(tmp_path):
+    args = ["strategy=elite_archive", "strategy.switch_every=2", "objective=es", *POINT_FAST]
+    full = train(tmp_path, *args, "generations=4", name="full")
+    train(tmp_path, *args, "generations=3", name="cut")
+    assert train(tmp_path, *args, "generations=4", name="cut") == full
+    assert all(r["elites"] >= 1 for r in full)
+    state = torch.load(tmp_path / "full" / "checkpoint.pt", weights_only=True)["strategy"]
+    assert len(state["cells"]) == full[-1]["elites"]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["env=function", "env.fn=docs.examples.tasks:rosenbrock", "env.dim=6", "env.init_std=1.0"],
+        ["env=gym", "env.id=docs.examples.tasks:examples/Pendulum-v0", "env.info_keys=[fitness,bc]",
+         "env.task.extra_keys=[]", "population=8", "generations=2", "center_episodes=1"],
+        ["env=low_power_ant", "population=4", "generations=1", "center_episodes=1", "env.task.max_steps=30",
+         "env.task.batch_size=2"],
+    ],
+    ids=["function", "gymnasium", "pybullet robot"],
+)  # fmt: skip
+def test_the_task_how_to_trains_each_kind_of_task(tmp_path, args):
+    got = train(tmp_path, "objective=es", *FAST, *args)
+    assert got and all(r["invalid_episodes"] == 0 for r in got)
