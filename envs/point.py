@@ -8,7 +8,7 @@ progress: going straight ends at the trap's front wall, and escaping needs a det
 
 Two dynamics (``dynamics``):
 
-- ``unicycle`` (default): heading and speed are state. An action is (throttle, steer): the speed moves
+- ``unicycle`` (the configs'): heading and speed are state. An action is (throttle, steer): the speed moves
   by at most ``accel`` a step within [0, ``speed``], the heading by at most ``turn_rate``. Like the
   paper's robots, which first learn to walk facing +x and for which turning is itself learnt and costs
   progress, straying sideways must be learnt. The policy sees what the robots see in
@@ -45,6 +45,9 @@ DIRECTIONS = torch.tensor(
     [[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] for k in range(8)], dtype=torch.float32
 )
 DYNAMICS = ("unicycle", "velocity")
+#: The unicycle's per-episode shares of steps on which a control had no effect at the margin: the throttle
+#: beyond ±1 or pushing the speed past a limit it is at, the steering beyond ±1, and the robot at rest.
+SATURATION = ("throttle_saturated", "steer_saturated", "at_rest")
 
 
 @dataclass(frozen=True)
@@ -105,8 +108,9 @@ def episode_direction(seed: int) -> int:
 
 @dataclass
 class PointState:
-    """K robots: position, the part of the last move walls stopped, heading, speed, last move, steps, and
-    the episode's direction (a unit vector)."""
+    """K robots: position, the part of the last move walls stopped, heading, speed, last move, steps, the
+    episode's direction (a unit vector), and how many steps so far had a saturated control (``flat``:
+    throttle, steering, and at rest: the ``SATURATION`` counts)."""
 
     pos: Tensor
     blocked: Tensor
@@ -115,14 +119,16 @@ class PointState:
     moved: Tensor
     t: Tensor
     direction: Tensor
+    flat: Tensor
 
     @classmethod
     def initial(cls, direction: Tensor) -> PointState:
         n = direction.shape[0]
         zero = torch.zeros(n)
         return cls(
-            torch.zeros(n, 2), torch.zeros(n, 2), zero, zero, torch.zeros(n, 2), zero.long(), direction
-        )
+            torch.zeros(n, 2), torch.zeros(n, 2), zero, zero, torch.zeros(n, 2), zero.long(), direction,
+            torch.zeros(n, len(SATURATION)),
+        )  # fmt: skip
 
     def where(self, mask: Tensor, other: PointState) -> PointState:
         """``other`` where ``mask`` (K,), this state elsewhere."""
@@ -181,17 +187,22 @@ class PointWorld:
 
     def step(self, s: PointState, action: Tensor) -> PointState:
         """One step of every robot (robots past ``max_steps`` stay as they are)."""
+        flat = s.flat
         if self.dynamics == "unicycle":
             a = action.clamp(-1.0, 1.0)
-            speed = (s.speed + self.accel * a[:, 0]).clamp(0.0, self.speed)
+            free = s.speed + self.accel * a[:, 0]
+            speed = free.clamp(0.0, self.speed)
             heading = s.heading + self.turn_rate * a[:, 1]
             delta = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], dim=1)
+            saturated = action.abs() >= 1.0
+            throttle = saturated[:, 0] | (free != speed)
+            flat = flat + torch.stack([throttle, saturated[:, 1], speed == 0], dim=1)
         else:
             speed, heading = s.speed, s.heading
             norm = torch.linalg.vector_norm(action, dim=1, keepdim=True)
             delta = self.speed * action / torch.clamp(norm, min=1.0)
         pos, blocked = self.collide(s.pos, delta)
-        new = PointState(pos, blocked, heading, speed, pos - s.pos, s.t + 1, s.direction)
+        new = PointState(pos, blocked, heading, speed, pos - s.pos, s.t + 1, s.direction, flat)
         return s.where(s.t < self.max_steps, new)
 
     def collide(self, pos: Tensor, delta: Tensor) -> tuple[Tensor, Tensor]:
@@ -217,7 +228,9 @@ class PointWorld:
         """The position the robot reports: pressed ``compliance`` × ``blocked`` into a wall it pushes."""
         return s.pos + self.compliance * s.blocked
 
-    def observe(self, s: PointState) -> Tensor:
+    def observation(self, s: PointState) -> Tensor:
+        """What the policy sees: the unicycle's heading, motion and speed, or the reported position and time;
+        and the target direction on a directional task."""
         if self.dynamics == "unicycle":
             cos, sin = torch.cos(s.heading), torch.sin(s.heading)
             forward = (s.moved[:, 0] * cos + s.moved[:, 1] * sin) / self.speed
@@ -235,11 +248,26 @@ class PointWorld:
     def escaped(self, s: PointState) -> Tensor:
         return self.reported(s)[:, 0] > self.trap.escape_x
 
+    def outside(self, s: PointState) -> Tensor:
+        """Beside or beyond the trap: past its mouth (x > the side walls' start) and not within the U's
+        outline (walls included), so neither inside it nor pinned at one of its walls from within."""
+        pos, trap = self.reported(s), self.trap
+        t = trap.thickness / 2
+        within = (pos[:, 0] <= trap.front_x + t) & (pos[:, 1].abs() <= trap.half_width + t)
+        return (pos[:, 0] > trap.opening_x) & ~within
+
     def results(self, s: PointState) -> dict[str, Tensor]:
-        """What every step reports: observation, fitness, BC (and ``escaped`` with a trap)."""
-        out = {"observation": self.observe(s), "fitness": self.fitness(s), "bc": self.reported(s)}
+        """What every step reports: observation, fitness, BC, the distance from the start, the unicycle's
+        ``SATURATION`` shares so far (and ``escaped`` and ``outside`` with a trap)."""
+        bc = self.reported(s)
+        out = {"observation": self.observation(s), "fitness": self.fitness(s), "bc": bc,
+               "distance": torch.linalg.vector_norm(bc, dim=1)}  # fmt: skip
+        if self.dynamics == "unicycle":
+            shares = s.flat / s.t.clamp(min=1)[:, None]
+            out.update({key: shares[:, i] for i, key in enumerate(SATURATION)})
         if self.trap is not None:
             out["escaped"] = self.escaped(s)
+            out["outside"] = self.outside(s)
         return out
 
 
@@ -247,7 +275,7 @@ class PointEnv(EnvBase):
     """A TorchRL env of ``num_envs`` point robots stepped together; finished robots stay frozen.
 
     ``reset`` reads an optional ``episode_seed`` (num_envs,) entry: each robot's episode is a pure
-    function of its seed. Every step's output carries ``fitness``, ``bc`` (and ``escaped`` with a trap).
+    function of its seed. Every step's output carries what ``PointWorld.results`` reports.
     """
 
     def __init__(self, num_envs: int = 1, world: PointWorld | None = None, **world_kwargs) -> None:
@@ -260,8 +288,13 @@ class PointEnv(EnvBase):
             bc=Unbounded(shape=(n, 2)),
             shape=(n,),
         )
+        obs["distance"] = Unbounded(shape=(n,))
+        if w.dynamics == "unicycle":
+            for key in SATURATION:
+                obs[key] = Unbounded(shape=(n,))
         if w.trap is not None:
             obs["escaped"] = Categorical(2, shape=(n,), dtype=torch.bool)
+            obs["outside"] = Categorical(2, shape=(n,), dtype=torch.bool)
         self.observation_spec = obs
         self.action_spec = Bounded(low=-1.0, high=1.0, shape=(n, w.act_dim))
         self.reward_spec = Unbounded(shape=(n, 1))
@@ -307,7 +340,7 @@ class PointEnv(EnvBase):
 
 
 class PointGymEnv(gym.Env):
-    """One point robot as a gymnasium env; ``info`` carries ``fitness``, ``bc`` (and ``escaped``)."""
+    """One point robot as a gymnasium env; ``info`` carries what ``PointWorld.results`` reports."""
 
     metadata = {"render_modes": []}
 
@@ -322,11 +355,9 @@ class PointGymEnv(gym.Env):
         return self.world.geometry
 
     def _observe(self) -> tuple[np.ndarray, dict]:
-        res = self.world.results(self._state)
-        info = {"fitness": np.float32(res["fitness"][0]), "bc": res["bc"][0].numpy().astype(np.float32)}
-        if "escaped" in res:
-            info["escaped"] = np.bool_(res["escaped"][0])
-        return res["observation"][0].numpy().astype(np.float32), info
+        res = {k: v[0].numpy()[()] for k, v in self.world.results(self._state).items()}  # scalars as numpy's
+        obs = res.pop("observation").astype(np.float32)
+        return obs, {k: v.astype(np.float32) if v.dtype.kind == "f" else v for k, v in res.items()}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import torch
+from torch import Tensor
 from tqdm import tqdm
 
 from qe import __version__, checks, stopping
@@ -34,22 +35,46 @@ TIMING_KEYS = ("wall_s", "steps_per_s", "eval_balance")
 
 def population_metrics(ev: Evaluation) -> dict:
     """Summaries over the valid offspring: mean/max fitness, evolvability = trace of the BC covariance,
-    how many episodes were invalid, and the share of the offspring for which each per-episode flag the
-    task reports (``escaped``, say) holds, as ``<flag>_frac``."""
+    the share of offspring whose BC another one has exactly (a population with no spread to rank), how
+    many episodes were invalid, and for each per-episode value the task reports, the share of the
+    offspring for which a flag holds (``escaped_frac``) or a number's mean (``distance_mean``)."""
     valid = valid_mask(ev)
     fitness, bc = ev.fitness[valid], ev.bc[valid].double()
+    _, inverse, counts = torch.unique(bc, dim=0, return_inverse=True, return_counts=True)
     row = {
         "fitness_mean": float(fitness.mean()),
         "fitness_max": float(fitness.max()) if fitness.numel() else float("nan"),
         "fitness_std": float(fitness.std()),
         "evolvability": float(bc.var(dim=0, unbiased=False).sum()),
         "bc_mean": bc.mean(dim=0).tolist(),
+        "identical_bc_share": float((counts[inverse] > 1).double().mean()) if bc.numel() else 0.0,
         "invalid_episodes": int((~valid).sum()),
     }
     for key, value in ev.extras.items():
-        if key != "invalid" and value.dtype == torch.bool and value.ndim == 1:
+        if key in ("invalid", "episode_length") or value.ndim != 1:
+            continue
+        if value.dtype == torch.bool:
             row[f"{key}_frac"] = float(value[valid].float().mean())
+        elif value.is_floating_point():
+            row[f"{key}_mean"] = float(value[valid].double().mean())
     return row
+
+
+def snapshot(gen: Generation) -> dict[str, Tensor]:
+    """What a generation's population snapshot keeps: each offspring's fitness, BC and extras, its
+    utility, its noise (table offset and sign: with the run's noise table and the centre, its θ) and the
+    step direction, so that a study can ask which offspring moved the centre where."""
+    off = gen.offspring
+    return {
+        "fitness": gen.evaluation.fitness,
+        "bc": gen.evaluation.bc,
+        **gen.evaluation.extras,
+        "utilities": gen.utilities,
+        "noise_offset": off.offsets[off.noise_index],
+        "noise_sign": off.signs,
+        "center": off.center,
+        "gradient": gen.gradient,
+    }
 
 
 def check_loop(generations: int, population_every: int, progress: bool) -> None:
@@ -168,10 +193,7 @@ class Trainer:
         if self.outputs is not None:
             self.outputs.append_metrics(gen.row)
             if gen.snapshot:
-                self.outputs.save_population(
-                    gen.index,
-                    {"fitness": gen.evaluation.fitness, "bc": gen.evaluation.bc, **gen.evaluation.extras},
-                )
+                self.outputs.save_population(gen.index, snapshot(gen))
         self.logger.update(gen)
         if self.outputs is not None:
             self.outputs.save_checkpoint(self.state_dict())

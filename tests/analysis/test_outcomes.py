@@ -60,13 +60,12 @@ def test_the_share_without_the_outcome_in_the_top_tenth_re_ranks_with_the_runs_o
 
 def test_a_selection_that_keeps_state_is_not_re_ranked(compose_cfg, tmp_path):
     run = saved_run(compose_cfg, tmp_path)
-    run.config["objective"]["objectives"]["fitness"] = {"_target_": "docs.examples.archive_bonus.ArchiveBonus",
-                                                       "weight": 0.5}  # fmt: skip
+    bonus = "docs.examples.archive_bonus.ArchiveBonus"
+    run.config["objective"]["objectives"]["fitness"] = {"_target_": bonus, "weight": 0.5}
     (tmp_path / "population").mkdir()
     bc = np.random.default_rng(0).normal(size=(20, 2))
     np.savez(tmp_path / "population" / "gen_00010.npz", fitness=bc[:, 0], bc=bc, escaped=bc[:, 0] > 0)
-    trusted = ("docs.examples.archive_bonus.ArchiveBonus",)
-    assert fall_back_shares(run, "escaped", trusted) is None  # its archive is not in the config
+    assert fall_back_shares(run, "escaped", (bonus,)) is None  # its archive is not in the config
 
 
 def test_fall_back_counts_runs_that_had_a_majority_with_it_and_ended_with_fewer(compose_cfg, tmp_path):

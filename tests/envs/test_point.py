@@ -110,6 +110,37 @@ def test_unicycle_is_trapped_going_straight_and_escapes_by_a_detour():
     assert td["observation"][3, 2:4].tolist() == pytest.approx([0.0, 0.0], abs=1e-6)  # pinned: no move
 
 
+def test_the_unicycle_counts_the_steps_its_controls_are_saturated_and_at_rest():
+    env = PointEnv(3, **point_robot(max_steps=40))
+    td = env.reset()
+    for t in range(40):
+        # braking at rest; full throttle (top speed from step 10, where it pushes past the limit) with
+        # the steering beyond ±1 for the first 10 steps; throttle 0.3, straight (0.099 after 33 steps)
+        td["action"] = torch.tensor([[-0.5, 0.0], [1.0, 2.0 if t < 10 else 0.0], [0.3, 0.0]])
+        td = env.step(td)["next"]
+    assert td["at_rest"].tolist() == pytest.approx([1.0, 0.0, 0.0])
+    assert td["steer_saturated"].tolist() == pytest.approx([0.0, 10 / 40, 0.0])
+    # throttle: braking at zero speed every step; |throttle| = 1 every step; pushing past top speed
+    # from the 34th step, where it would first go over it
+    assert td["throttle_saturated"].tolist() == pytest.approx([1.0, 1.0, 7 / 40])
+    assert torch.allclose(td["distance"], td["bc"].norm(dim=1))
+
+
+def test_outside_the_u_is_beside_or_beyond_it_not_short_of_it_nor_within_its_walls():
+    env = PointEnv(5, **point_robot(trap=paper_trap()))
+    td = drive(env, torch.tensor([0.0, 0.7, 0.3, math.pi, 0.0]), 350)
+    td_short = drive(PointEnv(1, **point_robot(trap=paper_trap(), max_steps=20)), torch.tensor([0.0]), 20)
+    # pinned at the front wall, past it, in the corner, behind the start, pinned
+    assert td["outside"].tolist() == [False, True, False, False, False]
+    assert td["escaped"].tolist() == [False, True, False, False, False]
+    assert not bool(td_short["outside"][0]) and float(td_short["bc"][0, 0]) < 2.5  # short of the mouth
+    world = env.world
+    beside = env._state.where(torch.tensor([True] + [False] * 4), env._state)
+    beside.pos[0] = torch.tensor([4.0, -5.0])  # x short of the wall, |y| outside the side walls
+    beside.blocked[0] = 0.0
+    assert bool(world.outside(beside)[0]) and not bool(world.escaped(beside)[0])
+
+
 def test_walls_stop_at_the_first_face_entered():
     world = PointWorld(**point_robot(trap=TrapShape(**HUMANOID)))
     pos = torch.tensor([[5.35, 0.0], [5.35, 1.35], [2.45, 1.5], [5.7, 0.0]])
@@ -200,7 +231,7 @@ def test_partial_reset_restarts_only_the_chosen_robots():
     ],
 )
 def test_gymnasium_env_through_torchrl_matches_the_batched_env(env_id, kwargs):
-    keys = ["escaped"] if "trap" in kwargs else []
+    keys = ["distance", "at_rest", *(["escaped", "outside"] if "trap" in kwargs else [])]
     info_keys = ["fitness", "bc", *keys]
     policy = {"hidden": [16]}
     batched = env_task(functools.partial(PointEnv, **point_robot(**kwargs)), policy, 350, 4, extra_keys=keys)

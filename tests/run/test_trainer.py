@@ -4,6 +4,7 @@ or method is refused."""
 
 import copy
 
+import numpy as np
 import pytest
 import torch
 
@@ -13,11 +14,12 @@ from qe.algorithm.noise import NoiseTable
 from qe.algorithm.open_es import OpenES
 from qe.algorithm.rankers import ScalarRanker, WeightedRanker
 from qe.algorithm.selection import Selection
+from qe.evaluation.records import Evaluation
 from qe.evaluation.tasks import FunctionTask
 from qe.run.config import ConfigError
 from qe.run.launch import train
 from qe.run.outputs import RunOutputs
-from qe.run.trainer import TIMING_KEYS, Trainer
+from qe.run.trainer import TIMING_KEYS, Trainer, population_metrics
 from qe.seeding import INIT_STREAM, generator
 from tests.conftest import POINT_FAST, run_cli
 
@@ -167,3 +169,30 @@ def test_a_refused_resume_is_one_line_and_exit_2(tmp_path):
     out = run_cli("objective=es", *POINT_FAST, "generations=2", "seed=5", f"hydra.run.dir={tmp_path}")
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
     assert "holds another run (seed 0 there, 5 here)" in out.stderr
+
+
+def test_a_snapshot_holds_what_rebuilds_each_offspring_and_the_step(compose_cfg, tmp_path):
+    cfg = compose_cfg(*POINT_FAST, "objective=quality_evolvability", "generations=2",
+                      "env.task.extra_keys=[escaped,distance,at_rest]")  # fmt: skip
+    trainer = train(cfg, str(tmp_path))
+    with np.load(tmp_path / "population" / "gen_00000.npz") as data:
+        snap = {k: torch.as_tensor(data[k]) for k in data.files}
+    noise = NoiseTable(cfg.noise.size, cfg.noise.seed)
+    eps = noise.get(snap["noise_offset"], snap["center"].numel()).double() * snap["noise_sign"][:, None]
+    grad = (snap["utilities"][:, None] * eps).sum(0) / (cfg.population * cfg.sigma)
+    assert torch.allclose(grad.float(), snap["gradient"], atol=1e-6)  # g = Σ u_i s_i ε_i / (P σ)
+    assert float(snap["gradient"].norm()) == pytest.approx(trainer.rows[0]["grad_norm"], rel=1e-6)
+    assert snap["utilities"].shape == snap["fitness"].shape == (cfg.population,)
+    row = trainer.rows[0]
+    assert row["distance_mean"] == pytest.approx(float(snap["bc"].norm(dim=1).mean()), rel=1e-5)
+    assert row["at_rest_mean"] == pytest.approx(float(snap["at_rest"].double().mean()))
+    assert "episode_length_mean" not in row and 0.0 <= row["identical_bc_share"] <= 1.0
+
+
+def test_identical_bcs_are_counted_among_the_valid_offspring():
+    bc = torch.tensor([[0.0, 0.0], [0.0, 0.0], [1.0, 2.0], [3.0, 4.0], [1.0, 2.0], [3.0, 4.0]])
+    invalid = torch.tensor([False] * 5 + [True])  # its BC, a copy of a valid one's, is not counted
+    ev = Evaluation(torch.arange(6), torch.arange(6.0), bc, {"speed": torch.arange(6.0), "invalid": invalid})
+    row = population_metrics(ev)
+    assert row["identical_bc_share"] == pytest.approx(4 / 5)
+    assert row["speed_mean"] == pytest.approx(2.0) and row["invalid_episodes"] == 1

@@ -1,0 +1,219 @@
+"""The fall-back study's numbers, read from finished runs (``docs/studies/fall-back.md``).
+
+``python -m docs.studies.fall_back DIR [DIR ...] --out OUT`` writes ``OUT/fall_back.json`` and, for every
+run that fell back, ``OUT/fall_back_<run>.png``, and prints the tables. It reads what the point robot's runs
+record: the metrics rows (``escaped_frac``, ``outside_frac``, ``distance_mean``, the unicycle's saturation
+shares, ``identical_bc_share``, ``evolvability``, ``grad_norm``) and, where the run kept every generation's
+population (``output.population_every=1``), each offspring's final position, utility and noise. It is a
+study's code: it knows the trap, which the framework does not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from qe.algorithm.rankers.nsga2 import pareto_fronts  # noqa: E402
+from qe.analysis.outcomes import MOSTLY, selection_of  # noqa: E402
+from qe.analysis.runs import Run, find_runs  # noqa: E402
+from qe.analysis.trust import build_trusted  # noqa: E402
+from qe.evaluation.records import Evaluation  # noqa: E402
+
+#: how a generation counts as "out" under each measure, from its metrics row and the front wall's far face
+MEASURES = {
+    "past the wall": lambda row, wall: row["escaped_frac"] >= MOSTLY,
+    "outside the U": lambda row, wall: row["outside_frac"] >= MOSTLY,
+    "mean distance": lambda row, wall: row["distance_mean"] > wall,
+}
+#: where an offspring's final position lies, in the order the tables give them
+PLACES = ("past the wall", "beside the U", "in the U", "short of the U", "behind the start")
+WINDOW = 10  # generations before a run's peak and after its fall that the diagnosis reads
+COLLAPSED = 0.99  # a population with at least this share of identical BCs has collapsed
+
+
+def wall_x(run: Run) -> float:
+    """The front wall's far face: the largest x of the trap's boxes."""
+    return max(box[1] for box in run.geometry()["boxes"])
+
+
+def trap_outline(run: Run) -> tuple[float, float, float]:
+    """(the side walls' start, the front wall's far face, the outer half-width) of the U."""
+    boxes = np.array(run.geometry()["boxes"])
+    return float(boxes[:, 0].min()), float(boxes[:, 1].max()), float(np.abs(boxes[:, 2:]).max())
+
+
+def places(run: Run, bc: np.ndarray) -> np.ndarray:
+    """Each final position's place (an index into ``PLACES``)."""
+    x0, x1, w = trap_outline(run)
+    x, y = bc[:, 0], np.abs(bc[:, 1])
+    within = (x >= x0) & (x <= x1) & (y <= w)
+    out = np.full(len(bc), PLACES.index("short of the U"))
+    out[x > x1] = PLACES.index("past the wall")
+    out[(x > x0) & (x <= x1) & (y > w)] = PLACES.index("beside the U")
+    out[within] = PLACES.index("in the U")
+    out[x < 0] = PLACES.index("behind the start")
+    return out
+
+
+def measure_counts(runs: list[Run]) -> dict:
+    """Per measure: the runs ever out, ending out and falling back (ever out, not at the end)."""
+    out = {}
+    for name, is_out in MEASURES.items():
+        ever = ends = 0
+        for run in runs:
+            flags = [is_out(row, wall_x(run)) for row in run.rows]
+            ever += any(flags)
+            ends += flags[-1]
+        out[name] = {"runs": len(runs), "ever_out": ever, "ends_out": ends, "fell_back": ever - ends}
+    return out
+
+
+def dead_zone(run: Run) -> dict:
+    """The run's flat regions: its largest share of identical BCs, when (if ever) the population
+    collapsed for good, and the saturation shares and evolvability then and at the end."""
+    rows = run.rows
+    identical = [row["identical_bc_share"] for row in rows]
+    collapse = None
+    for g in range(len(rows) - 1, -1, -1):
+        if identical[g] < COLLAPSED:
+            break
+        collapse = g
+    keys = ("throttle_saturated_mean", "steer_saturated_mean", "at_rest_mean", "evolvability", "grad_norm")
+    at = rows[collapse] if collapse is not None else None
+    return {
+        "run": run.path.name,
+        "method": run.label,
+        "seed": run.seed,
+        "identical_bc_share_max": max(identical),
+        "collapse_generation": collapse,
+        **{f"{k}_at_collapse": (at[k] if at else None) for k in keys},
+        **{f"{k}_final": rows[-1][k] for k in keys},
+    }
+
+
+def fall_backs(run: Run) -> list[tuple[int, int]]:
+    """(peak, fall) generations of each fall-back under "past the wall": the largest escaped fraction of a
+    stretch mostly out, and the first generation after it not mostly out, where the run ends not mostly
+    out."""
+    escaped = np.array([row["escaped_frac"] for row in run.rows])
+    if escaped[-1] >= MOSTLY or not (escaped >= MOSTLY).any():
+        return []
+    out, g = [], 0
+    while g < len(escaped):
+        if escaped[g] < MOSTLY:
+            g += 1
+            continue
+        end = g
+        while end < len(escaped) and escaped[end] >= MOSTLY:
+            end += 1
+        peak = g + int(np.argmax(escaped[g:end]))
+        if end == len(escaped) or not (escaped[end:] >= MOSTLY).any():
+            out.append((peak, end))
+        g = end
+    return out
+
+
+def noise_of(run: Run):
+    """The run's noise table, rebuilt from its config (the project's own class only)."""
+    return build_trusted(OmegaConf.create(run.config).noise, "noise")
+
+
+def diagnose(run: Run, generations: list[int], noise) -> list[dict]:
+    """Per saved generation in ``generations``: where the first front and the top utility tenth lie, the
+    positive utility mass on escaped offspring, and cos(gradient, escaped − trapped noise direction)."""
+    selection, rows = selection_of(run), []
+    wanted = set(generations)
+    for g, arrays in run.populations():
+        if g not in wanted or "utilities" not in arrays:
+            continue
+        bc, u = arrays["bc"], arrays["utilities"]
+        escaped = arrays["escaped"].astype(bool)
+        ev = Evaluation(torch.arange(len(u)), torch.as_tensor(arrays["fitness"]), torch.as_tensor(bc))
+        front = pareto_fronts(selection.scores(ev).numpy())
+        top = np.argsort(-u, kind="stable")[: max(1, len(u) // 10)]
+        where = places(run, bc)
+        positive = np.clip(u, 0, None)
+        row = {"generation": g, "escaped_share": float(escaped.mean())}
+        for name, members in (("first_front", np.flatnonzero(front == 0)), ("top_tenth", top)):
+            row[f"{name}_size"] = len(members)
+            row[f"{name}_places"] = {p: float((where[members] == i).mean()) for i, p in enumerate(PLACES)}
+        row["utility_share_escaped"] = float(positive[escaped].sum() / positive.sum())
+        if escaped.any() and (~escaped).any():
+            eps = noise.get(torch.as_tensor(arrays["noise_offset"]), arrays["gradient"].shape[0]).double()
+            eps = eps * torch.as_tensor(arrays["noise_sign"]).double()[:, None]
+            direction = eps[torch.as_tensor(escaped)].mean(0) - eps[torch.as_tensor(~escaped)].mean(0)
+            grad = torch.as_tensor(arrays["gradient"]).double()
+            row["cos_gradient_escape"] = float(torch.nn.functional.cosine_similarity(grad, direction, dim=0))
+        rows.append(row)
+    return rows
+
+
+def figure(run: Run, peak: int, fall: int, path: Path) -> None:
+    """Offspring final positions coloured by utility, at four generations from before the peak to the fall."""
+    shown = sorted({max(0, peak - WINDOW // 2), peak, (peak + fall) // 2, fall})
+    saved = dict(run.populations())
+    shown = [g for g in shown if g in saved and "utilities" in saved[g]]
+    if not shown:
+        return
+    fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4), squeeze=False)
+    for ax, g in zip(axes[0], shown, strict=True):
+        bc, u = saved[g]["bc"], saved[g]["utilities"]
+        for x_lo, x_hi, y_lo, y_hi in run.geometry()["boxes"]:
+            ax.add_patch(plt.Rectangle((x_lo, y_lo), x_hi - x_lo, y_hi - y_lo, color="0.3"))
+        sc = ax.scatter(bc[:, 0], bc[:, 1], c=u, cmap="coolwarm", s=4, vmin=-0.5, vmax=0.5)
+        ax.set_title(f"generation {g}: {saved[g]['escaped'].mean():.0%} past the wall")
+        ax.set_aspect("equal")
+        ax.set_xlim(-10, 36)
+        ax.set_ylim(-23, 23)
+    fig.colorbar(sc, ax=axes[0].tolist(), label="utility")
+    fig.suptitle(f"{run.label}, seed {run.seed}: a fall-back (peak {peak}, below half at {fall})")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def study(dirs: list[Path], out: Path) -> dict:
+    """Every table of the study from the runs under ``dirs``; figures into ``out``."""
+    runs = find_runs(dirs)
+    out.mkdir(parents=True, exist_ok=True)
+    methods = {}
+    for run in runs:
+        methods.setdefault(run.label, []).append(run)
+    result = {"measures": {m: measure_counts(rs) for m, rs in methods.items()},
+              "dead_zone": [dead_zone(r) for r in runs], "fall_backs": []}  # fmt: skip
+    noise = None
+    for run in runs:
+        for peak, fall in fall_backs(run):
+            noise = noise or noise_of(run)
+            window = list(range(max(0, peak - WINDOW), min(run.generations, fall + WINDOW + 1)))
+            rows = diagnose(run, window, noise)
+            figure(run, peak, fall, out / f"fall_back_{run.path.name}_g{peak}.png")
+            result["fall_backs"].append({"run": run.path.name, "method": run.label, "seed": run.seed,
+                                         "peak": peak, "fall": fall, "generations": rows})  # fmt: skip
+    (out / "fall_back.json").write_text(json.dumps(result, indent=1))
+    return result
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("dirs", nargs="+", type=Path)
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+    result = study(args.dirs, args.out)
+    print(json.dumps(result["measures"], indent=1))
+    for row in result["dead_zone"]:
+        print(row)
+    for fb in result["fall_backs"]:
+        print(fb["run"], fb["peak"], fb["fall"], len(fb["generations"]))
+
+
+if __name__ == "__main__":
+    main()

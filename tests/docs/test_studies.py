@@ -1,0 +1,66 @@
+"""The studies' own code (``docs/studies/``) on a tiny real run and on rows made to show each case."""
+
+import json
+
+import pytest
+
+from docs.studies import fall_back
+from qe.analysis.runs import Run, find_runs
+from tests.conftest import POINT_FAST, run_cli
+
+
+@pytest.fixture(scope="module")
+def tiny_study(tmp_path_factory):
+    """A QE-ES run of the fall-back preset from the command line, a few generations long."""
+    root = tmp_path_factory.mktemp("fall_back")
+    preset = ["+experiment=fall_back", *POINT_FAST, "objective=quality_evolvability", "generations=4"]
+    out = run_cli(*preset, "output.population_every=1", f"hydra.run.dir={root / 'run'}")
+    assert out.returncode == 0, out.stderr
+    return root
+
+
+def rows_run(tmp_path, escaped, distance=None):
+    """A Run holding only metrics rows: the escaped fraction (and mean distance) per generation."""
+    rows = [{"generation": g, "escaped_frac": e, "outside_frac": e, "distance_mean": (distance or escaped)[g]}
+            for g, e in enumerate(escaped)]  # fmt: skip
+    return Run(tmp_path, {"seed": 0, "objective": {"name": "qe", "label": "QE-ES"}}, rows)
+
+
+@pytest.mark.parametrize(
+    "escaped, expected",
+    [
+        ([0.0, 0.6, 0.9, 0.4, 0.2], [(2, 3)]),  # out, then below half for good
+        ([0.0, 0.6, 0.3, 0.7, 0.8], []),  # ends out: no fall-back
+        ([0.6, 0.2, 0.7, 0.1], [(2, 3)]),  # out twice; the first return is no fall-back (it got out again)
+        ([0.1, 0.2, 0.3], []),  # never out
+    ],
+)
+def test_a_fall_back_is_a_stretch_mostly_out_after_which_the_run_never_is(tmp_path, escaped, expected):
+    assert fall_back.fall_backs(rows_run(tmp_path, escaped)) == expected
+
+
+def test_the_three_measures_count_runs_ever_and_finally_out(tmp_path, monkeypatch):
+    monkeypatch.setattr(fall_back, "wall_x", lambda run: 5.6)
+    runs = [
+        rows_run(tmp_path, [0.0, 0.7, 0.2], [1.0, 6.0, 6.0]),
+        rows_run(tmp_path, [0.0, 0.1, 0.6], [1, 2, 3]),
+    ]
+    counts = fall_back.measure_counts(runs)
+    assert counts["past the wall"] == {"runs": 2, "ever_out": 2, "ends_out": 1, "fell_back": 1}
+    assert counts["mean distance"] == {"runs": 2, "ever_out": 1, "ends_out": 1, "fell_back": 0}
+
+
+def test_the_diagnosis_reads_a_real_runs_populations(tiny_study, tmp_path):
+    [run] = find_runs([tiny_study])
+    rows = fall_back.diagnose(run, [0, 1, 2, 3], fall_back.noise_of(run))
+    assert [r["generation"] for r in rows] == [0, 1, 2, 3]
+    for r in rows:
+        assert r["top_tenth_size"] == 6 and r["first_front_size"] >= 1
+        assert sum(r["top_tenth_places"].values()) == pytest.approx(1.0)
+        assert 0.0 <= r["utility_share_escaped"] <= 1.0
+    zone = fall_back.dead_zone(run)
+    assert zone["collapse_generation"] is None or zone["identical_bc_share_max"] >= fall_back.COLLAPSED
+    assert 0.0 <= zone["at_rest_mean_final"] <= 1.0
+    fall_back.main([str(tiny_study), "--out", str(tmp_path / "out")])
+    result = json.loads((tmp_path / "out" / "fall_back.json").read_text())
+    assert result["measures"]["QE-ES"]["past the wall"]["runs"] == 1 and len(result["dead_zone"]) == 1
