@@ -6,16 +6,24 @@ final position projected on the episode's direction); the behaviour characteriza
 (x, y). The deceptive variant puts a U-shaped trap, open towards the start, in the way of straight
 progress: going straight ends at the trap's front wall, and escaping needs a detour sideways first.
 
-Two dynamics (``dynamics``):
+Three dynamics (``dynamics``):
 
-- ``unicycle`` (the configs'): heading and speed are state. An action is (throttle, steer): the speed moves
-  by at most ``accel`` a step within [0, ``speed``], the heading by at most ``turn_rate``. Like the
-  paper's robots, which first learn to walk facing +x and for which turning is itself learnt and costs
-  progress, straying sideways must be learnt. The policy sees what the robots see in
-  miniature: sin and cos of the angle to a far target on the +x axis minus the heading, its last move in
-  its own frame (forward, sideways) and its speed; no absolute position and no clock, so it cannot learn
-  "turn when you reach the wall".
-- ``velocity``: the earlier robot. The action is a velocity (projected onto the unit disc, top speed
+- ``unicycle`` (the configs'): heading and speed are state. An action is (throttle, steer), each passed
+  through tanh, as a motor's torque limit saturates smoothly: the speed relaxes towards ``speed`` ×
+  throttle, forwards or backwards, by ``accel`` × (throttle − speed / ``speed``) a step (10 steps' time
+  constant: momentum), and the heading turns by ``turn_rate`` × steer. No action leaves the robot where
+  it is under every small change of the policy, as no action does the paper's robots (a robot pushed
+  backwards walks or falls backwards). Like those robots, which first learn to walk facing +x and for
+  which turning is itself learnt and costs progress, straying sideways must be learnt. The policy sees
+  what the robots see in miniature: sin and cos of the angle to a far target on the +x axis minus the
+  heading, its last move in its own frame (forward, sideways) and its speed; no absolute position and no
+  clock, so it cannot learn "turn when you reach the wall".
+- ``clamped_unicycle``: the same robot with hard limits, as the studies before the fall-back study had it:
+  each action clipped to [−1, 1], the speed moved by at most ``accel`` a step within [0, ``speed``] (no
+  reverse). A robot at rest whose throttle is at or below zero sees the same observation at every step and
+  never moves, under every perturbation small enough: a flat region with no gradient, which the paper's
+  robots lack.
+- ``velocity``: the earliest robot. The action is a velocity (projected onto the unit disc, top speed
   ``speed``), and the policy sees (x, y, t/T): turning is free and position is known.
 
 Walls are slightly compliant: a robot pressing into a wall is reported ``compliance`` × (the part of its
@@ -44,10 +52,13 @@ from torchrl.envs import EnvBase
 DIRECTIONS = torch.tensor(
     [[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] for k in range(8)], dtype=torch.float32
 )
-DYNAMICS = ("unicycle", "velocity")
-#: The unicycle's per-episode shares of steps on which a control had no effect at the margin: the throttle
-#: beyond ±1 or pushing the speed past a limit it is at, the steering beyond ±1, and the robot at rest.
+DYNAMICS = ("unicycle", "clamped_unicycle", "velocity")
+UNICYCLES = ("unicycle", "clamped_unicycle")
+#: The unicycles' per-episode shares of steps on which a control had (almost) no effect at the margin: the
+#: throttle saturated (clamped: beyond ±1 or pushing the speed past a limit it is at; smooth: tanh past
+#: ``FLAT``), the steering saturated (likewise), and the robot at rest (below 1% of the top speed).
 SATURATION = ("throttle_saturated", "steer_saturated", "at_rest")
+FLAT = 0.99  # |tanh| beyond this: a change of the policy's output moves the action less than 2% as much
 
 
 @dataclass(frozen=True)
@@ -172,7 +183,7 @@ class PointWorld:
         self.compliance = float(compliance)
         self.walls = self.trap.boxes() if self.trap is not None else torch.zeros(0, 4)
         self.geometry = {"boxes": self.walls.tolist()} if self.trap is not None else None
-        self.obs_dim = (5 if dynamics == "unicycle" else 3) + (2 if directional else 0)
+        self.obs_dim = (5 if dynamics in UNICYCLES else 3) + (2 if directional else 0)
         self.act_dim = 2
 
     @property
@@ -189,6 +200,14 @@ class PointWorld:
         """One step of every robot (robots past ``max_steps`` stay as they are)."""
         flat = s.flat
         if self.dynamics == "unicycle":
+            a = torch.tanh(action)
+            speed = s.speed + self.accel * (a[:, 0] - s.speed / self.speed)
+            heading = s.heading + self.turn_rate * a[:, 1]
+            delta = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], dim=1)
+            saturated = a.abs() > FLAT
+            at_rest = speed.abs() < 0.01 * self.speed
+            flat = flat + torch.stack([saturated[:, 0], saturated[:, 1], at_rest], dim=1)
+        elif self.dynamics == "clamped_unicycle":
             a = action.clamp(-1.0, 1.0)
             free = s.speed + self.accel * a[:, 0]
             speed = free.clamp(0.0, self.speed)
@@ -231,7 +250,7 @@ class PointWorld:
     def observation(self, s: PointState) -> Tensor:
         """What the policy sees: the unicycle's heading, motion and speed, or the reported position and time;
         and the target direction on a directional task."""
-        if self.dynamics == "unicycle":
+        if self.dynamics in UNICYCLES:
             cos, sin = torch.cos(s.heading), torch.sin(s.heading)
             forward = (s.moved[:, 0] * cos + s.moved[:, 1] * sin) / self.speed
             sideways = (s.moved[:, 1] * cos - s.moved[:, 0] * sin) / self.speed
@@ -249,12 +268,14 @@ class PointWorld:
         return self.reported(s)[:, 0] > self.trap.escape_x
 
     def outside(self, s: PointState) -> Tensor:
-        """Beside or beyond the trap: past its mouth (x > the side walls' start) and not within the U's
-        outline (walls included), so neither inside it nor pinned at one of its walls from within."""
+        """Away from the trap: not within the U's outline (walls included, so neither inside it nor
+        pinned at one of its walls from within) and farther from the start than the trap's mouth (so a
+        robot that never got going is not counted)."""
         pos, trap = self.reported(s), self.trap
         t = trap.thickness / 2
-        within = (pos[:, 0] <= trap.front_x + t) & (pos[:, 1].abs() <= trap.half_width + t)
-        return (pos[:, 0] > trap.opening_x) & ~within
+        x, y = pos[:, 0], pos[:, 1].abs()
+        within = (x >= trap.opening_x) & (x <= trap.front_x + t) & (y <= trap.half_width + t)
+        return ~within & (torch.linalg.vector_norm(pos, dim=1) > trap.opening_x)
 
     def results(self, s: PointState) -> dict[str, Tensor]:
         """What every step reports: observation, fitness, BC, the distance from the start, the unicycle's
@@ -262,7 +283,7 @@ class PointWorld:
         bc = self.reported(s)
         out = {"observation": self.observation(s), "fitness": self.fitness(s), "bc": bc,
                "distance": torch.linalg.vector_norm(bc, dim=1)}  # fmt: skip
-        if self.dynamics == "unicycle":
+        if self.dynamics in UNICYCLES:
             shares = s.flat / s.t.clamp(min=1)[:, None]
             out.update({key: shares[:, i] for i, key in enumerate(SATURATION)})
         if self.trap is not None:
@@ -289,14 +310,15 @@ class PointEnv(EnvBase):
             shape=(n,),
         )
         obs["distance"] = Unbounded(shape=(n,))
-        if w.dynamics == "unicycle":
+        if w.dynamics in UNICYCLES:
             for key in SATURATION:
                 obs[key] = Unbounded(shape=(n,))
         if w.trap is not None:
             obs["escaped"] = Categorical(2, shape=(n,), dtype=torch.bool)
             obs["outside"] = Categorical(2, shape=(n,), dtype=torch.bool)
         self.observation_spec = obs
-        self.action_spec = Bounded(low=-1.0, high=1.0, shape=(n, w.act_dim))
+        smooth = w.dynamics == "unicycle"  # its controls saturate through tanh: any real action is one
+        self.action_spec = Unbounded(shape=(n, w.act_dim)) if smooth else Bounded(-1.0, 1.0, (n, w.act_dim))
         self.reward_spec = Unbounded(shape=(n, 1))
         flag = Categorical(2, shape=(n, 1), dtype=torch.bool)
         self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=(n,))
@@ -347,7 +369,8 @@ class PointGymEnv(gym.Env):
     def __init__(self, **world_kwargs) -> None:
         self.world = PointWorld(**world_kwargs)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.world.obs_dim,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.world.act_dim,), np.float32)
+        bound = np.inf if self.world.dynamics == "unicycle" else 1.0  # the smooth unicycle saturates itself
+        self.action_space = gym.spaces.Box(-bound, bound, (self.world.act_dim,), np.float32)
 
     @property
     def geometry(self) -> dict | None:

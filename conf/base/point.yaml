@@ -6,11 +6,11 @@ task:
   make_env:
     _target_: envs.PointEnv
     _partial_: true
-    dynamics: unicycle    # unicycle: (throttle, steer) actions, heading and speed as state | velocity: the earlier free robot
+    dynamics: unicycle    # unicycle: (throttle, steer) through tanh, speed with momentum both ways | clamped_unicycle: hard limits, no reverse (the studies before the fall-back study) | velocity: the earliest free robot
     max_steps: 350        # steps per episode; the reach is max_steps × speed = 35 m, the paper's Humanoid's walk
     speed: 0.1            # top speed, metres per step
-    accel: 0.01           # speed change per step at |throttle| = 1: 10 steps from rest to top speed
-    turn_rate: 0.05       # heading change per step at |steer| = 1 (rad): a quarter turn takes 32 steps
+    accel: 0.01           # unicycle: speed += accel × (throttle − speed / top speed) a step, a 10-step time constant; clamped: the most it changes a step
+    turn_rate: 0.05       # heading change per step at full steer (rad): a quarter turn takes 32 steps
     compliance: 0.5       # a robot pressing into a wall reports 0.5 × the blocked move inside it
     wall_thickness: 0.2   # metres; above the top speed, so no robot tunnels through a wall
     directional: false

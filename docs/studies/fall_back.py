@@ -14,19 +14,18 @@ import argparse
 import json
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+from omegaconf import OmegaConf
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
-
-from qe.algorithm.rankers.nsga2 import pareto_fronts  # noqa: E402
-from qe.analysis.outcomes import MOSTLY, selection_of  # noqa: E402
-from qe.analysis.runs import Run, find_runs  # noqa: E402
-from qe.analysis.trust import build_trusted  # noqa: E402
-from qe.evaluation.records import Evaluation  # noqa: E402
+from envs.point import PointState, PointWorld, TrapShape
+from qe.algorithm.rankers.nsga2 import pareto_fronts
+from qe.analysis.outcomes import MOSTLY, selection_of
+from qe.analysis.render import centre_policy
+from qe.analysis.runs import Run, find_runs
+from qe.analysis.trust import build_trusted, plain
+from qe.evaluation.records import Evaluation
 
 #: how a generation counts as "out" under each measure, from its metrics row and the front wall's far face
 MEASURES = {
@@ -97,6 +96,33 @@ def dead_zone(run: Run) -> dict:
         "collapse_generation": collapse,
         **{f"{k}_at_collapse": (at[k] if at else None) for k in keys},
         **{f"{k}_final": rows[-1][k] for k in keys},
+        "centre": centre_actions(run) if collapse is not None else None,
+    }
+
+
+def centre_actions(run: Run) -> dict:
+    """The final centre's own episode (noiseless, on the run's robot, with its observation statistics):
+    its first action, the share of steps with the throttle at or below zero and with the steering beyond
+    ±1, and where it ends."""
+    cfg = OmegaConf.create(run.config)
+    settings = {k: v for k, v in plain(cfg.env.task.make_env).items() if not k.startswith("_")}
+    trap = settings.pop("trap", None)
+    trap = TrapShape(**{k: v for k, v in trap.items() if not k.startswith("_")}) if trap else None
+    world = PointWorld(**settings, trap=trap)
+    state = torch.load(run.path / "checkpoint.pt", weights_only=True)
+    policy, norm = centre_policy(cfg, state, world.obs_dim, world.act_dim)
+    mean, std = norm.frozen()
+    s, actions = PointState.initial(world.directions(torch.zeros(1, dtype=torch.int64))), []
+    for _ in range(world.max_steps):
+        action = policy(norm.normalize(world.observation(s), mean, std))[0].clone()
+        actions.append(action)
+        s = world.step(s, action[None])
+    a = torch.stack(actions).double()
+    return {
+        "first_action": a[0].tolist(),
+        "throttle_at_or_below_zero": float((a[:, 0] <= 0).double().mean()),
+        "steer_beyond_one": float((a[:, 1].abs() >= 1).double().mean()),
+        "final_position": world.reported(s)[0].tolist(),
     }
 
 
@@ -164,16 +190,18 @@ def figure(run: Run, peak: int, fall: int, path: Path) -> None:
     shown = [g for g in shown if g in saved and "utilities" in saved[g]]
     if not shown:
         return
-    fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4), squeeze=False)
+    every = np.concatenate([saved[g]["bc"] for g in shown] + [np.array(run.geometry()["boxes"])[:, [0, 2]]])
+    r = float(np.abs(every).max()) * 1.05 + 1.0
+    fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4.3), squeeze=False)
     for ax, g in zip(axes[0], shown, strict=True):
         bc, u = saved[g]["bc"], saved[g]["utilities"]
         for x_lo, x_hi, y_lo, y_hi in run.geometry()["boxes"]:
             ax.add_patch(plt.Rectangle((x_lo, y_lo), x_hi - x_lo, y_hi - y_lo, color="0.3"))
         sc = ax.scatter(bc[:, 0], bc[:, 1], c=u, cmap="coolwarm", s=4, vmin=-0.5, vmax=0.5)
-        ax.set_title(f"generation {g}: {saved[g]['escaped'].mean():.0%} past the wall")
+        ax.set_title(f"gen {g}: {saved[g]['escaped'].mean():.0%} past the wall", fontsize=10)
         ax.set_aspect("equal")
-        ax.set_xlim(-10, 36)
-        ax.set_ylim(-23, 23)
+        ax.set_xlim(-r, r)
+        ax.set_ylim(-r, r)
     fig.colorbar(sc, ax=axes[0].tolist(), label="utility")
     fig.suptitle(f"{run.label}, seed {run.seed}: a fall-back (peak {peak}, below half at {fall})")
     fig.savefig(path, dpi=80)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from . import env as env_bench
 from . import novelty, peers, policy, portable, throughput
@@ -18,11 +19,18 @@ BENCHES = {
 }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(prog="python -m qe.bench", description=__doc__)
-    parser.add_argument("name", choices=sorted(BENCHES))
-    args, rest = parser.parse_known_args()
-    BENCHES[args.name](rest)
+def main(argv: list[str] | None = None) -> None:
+    """The benchmark named first, given the rest of the arguments (its own ``--help`` included)."""
+    argv = sys.argv[1:] if argv is None else argv
+    parser = argparse.ArgumentParser(prog="python -m qe.bench", description=__doc__, add_help=False)
+    parser.add_argument("name", nargs="?", choices=sorted(BENCHES))
+    args, rest = parser.parse_known_args(argv[:1])
+    if argv[:1] in (["-h"], ["--help"]):
+        parser.print_help()
+        raise SystemExit(0)
+    if args.name is None:
+        parser.error(f"name a benchmark: one of {', '.join(sorted(BENCHES))}")
+    BENCHES[args.name](argv[1:])
 
 
 if __name__ == "__main__":

@@ -61,6 +61,8 @@ def test_the_diagnosis_reads_a_real_runs_populations(tiny_study, tmp_path):
     zone = fall_back.dead_zone(run)
     assert zone["collapse_generation"] is None or zone["identical_bc_share_max"] >= fall_back.COLLAPSED
     assert 0.0 <= zone["at_rest_mean_final"] <= 1.0
+    centre = fall_back.centre_actions(run)
+    assert len(centre["first_action"]) == 2 and 0.0 <= centre["throttle_at_or_below_zero"] <= 1.0
     fall_back.main([str(tiny_study), "--out", str(tmp_path / "out")])
     result = json.loads((tmp_path / "out" / "fall_back.json").read_text())
     assert result["measures"]["QE-ES"]["past the wall"]["runs"] == 1 and len(result["dead_zone"]) == 1

@@ -29,10 +29,15 @@ WIDE = TrapShape(opening=0.1, depth=0.3, width=0.7)  # the earlier point robot's
 VELOCITY = {"dynamics": "velocity", "max_steps": 100}
 
 
+CLAMPED = {"dynamics": "clamped_unicycle"}
+
+
 def steer_towards(env, headings):
-    """(throttle 1, steer) actions that turn each robot towards its target heading (rad)."""
+    """Full-throttle, steering actions that turn each robot towards its target heading (rad)."""
     h = env._state.heading
     steer = ((headings - h) / env.world.turn_rate).clamp(-1.0, 1.0)
+    if env.world.dynamics == "unicycle":  # through tanh: full throttle, and the steer that gives ``steer``
+        return torch.stack([torch.full_like(h, 10.0), torch.atanh(steer.clamp(-0.999999, 0.999999))], dim=1)
     return torch.stack([torch.ones_like(h), steer], dim=1)
 
 
@@ -60,8 +65,37 @@ def test_trap_shape_rejects_non_positive_fractions(bad):
         TrapShape(**{**HUMANOID, **bad})
 
 
-def test_unicycle_starts_at_rest_facing_x_and_accelerates_within_bounds():
-    env = PointEnv(2, **point_robot(max_steps=30))
+def test_unicycle_starts_at_rest_and_its_speed_relaxes_towards_the_throttle_both_ways():
+    env = PointEnv(3, **point_robot(max_steps=30))
+    td = env.reset()
+    assert torch.equal(td["bc"], torch.zeros(3, 2))
+    assert torch.equal(td["observation"], torch.tensor([[0.0, 1.0, 0.0, 0.0, 0.0]] * 3))
+    throttle = torch.tensor([0.5, 5.0, -0.5])
+    for _ in range(30):
+        td["action"] = torch.stack([throttle, torch.zeros(3)], dim=1)
+        td = env.step(td)["next"]
+    # speed_t = top · tanh(throttle) · (1 − 0.9^t): a 10-step time constant, no hard limit
+    target = 0.1 * torch.tanh(throttle)
+    assert env._state.speed.tolist() == pytest.approx((target * (1 - 0.9**30)).tolist(), rel=1e-4)
+    walked = target * sum(1 - 0.9 ** (t + 1) for t in range(30))
+    assert td["bc"][:, 0].tolist() == pytest.approx(walked.tolist(), rel=1e-4)
+    assert float(td["bc"][2, 0]) < 0 and torch.allclose(td["fitness"], td["bc"][:, 0])  # backwards
+    assert float(td["observation"][2, 4]) < 0  # it sees its (negative) speed
+
+
+def test_no_small_change_of_an_action_leaves_the_unicycles_path_unchanged():
+    """No flat region: a throttle below zero at rest moves the robot backwards, a saturated throttle or
+    steering still moves with the policy's output, so any two actions give two paths."""
+    env = PointEnv(4, **point_robot(max_steps=50))
+    actions = torch.tensor([[-3.0, 0.0], [-3.1, 0.0], [4.0, 3.0], [4.0, 3.1]])
+    td = run(env, [actions] * 50)
+    bc = td["bc"]
+    assert float(bc[0, 0]) < -1.0 and not torch.equal(bc[0], bc[1])
+    assert not torch.equal(bc[2], bc[3])
+
+
+def test_clamped_unicycle_starts_at_rest_facing_x_and_accelerates_within_bounds():
+    env = PointEnv(2, **point_robot(max_steps=30, **CLAMPED))
     td = env.reset()
     assert torch.equal(td["bc"], torch.zeros(2, 2))
     assert torch.equal(td["observation"], torch.tensor([[0.0, 1.0, 0.0, 0.0, 0.0]] * 2))
@@ -74,8 +108,8 @@ def test_unicycle_starts_at_rest_facing_x_and_accelerates_within_bounds():
     assert td["observation"][0].tolist() == pytest.approx([0.0, 1.0, 1.0, 0.0, 1.0], abs=1e-5)
 
 
-def test_unicycle_cannot_reverse_and_turns_at_a_bounded_rate():
-    env = PointEnv(1, **point_robot(max_steps=20))
+def test_clamped_unicycle_cannot_reverse_and_turns_at_a_bounded_rate():
+    env = PointEnv(1, **point_robot(max_steps=20, **CLAMPED))
     td = env.reset()
     for _ in range(20):
         td["action"] = torch.tensor([[-1.0, 3.0]])  # brake (at rest: stays) and steer hard
@@ -88,7 +122,7 @@ def test_unicycle_cannot_reverse_and_turns_at_a_bounded_rate():
 
 def test_unicycle_observation_holds_no_position_and_no_clock():
     """Two robots at different places and times, with the same heading, speed and last move, see the same."""
-    env = PointEnv(2, **point_robot(max_steps=100))
+    env = PointEnv(2, **point_robot(max_steps=100, **CLAMPED))
     td = env.reset()
     for t in range(60):
         td["action"] = torch.tensor([[1.0, 0.0], [1.0 if t >= 20 else 0.0, 0.0]])
@@ -110,8 +144,8 @@ def test_unicycle_is_trapped_going_straight_and_escapes_by_a_detour():
     assert td["observation"][3, 2:4].tolist() == pytest.approx([0.0, 0.0], abs=1e-6)  # pinned: no move
 
 
-def test_the_unicycle_counts_the_steps_its_controls_are_saturated_and_at_rest():
-    env = PointEnv(3, **point_robot(max_steps=40))
+def test_the_clamped_unicycle_counts_the_steps_its_controls_are_saturated_and_at_rest():
+    env = PointEnv(3, **point_robot(max_steps=40, **CLAMPED))
     td = env.reset()
     for t in range(40):
         # braking at rest; full throttle (top speed from step 10, where it pushes past the limit) with
@@ -126,19 +160,28 @@ def test_the_unicycle_counts_the_steps_its_controls_are_saturated_and_at_rest():
     assert torch.allclose(td["distance"], td["bc"].norm(dim=1))
 
 
-def test_outside_the_u_is_beside_or_beyond_it_not_short_of_it_nor_within_its_walls():
+def test_the_unicycle_counts_the_steps_its_tanh_is_flat_and_at_rest():
+    env = PointEnv(3, **point_robot(max_steps=40))
+    td = env.reset()
+    for t in range(40):
+        # no throttle at all (at rest throughout); tanh(3) > 0.99 with the steering flat for 10 steps;
+        # throttle 1 (tanh 0.76) with the steering at tanh(2) = 0.964, not flat
+        td["action"] = torch.tensor([[0.0, 0.0], [3.0, 3.0 if t < 10 else 0.0], [1.0, 2.0]])
+        td = env.step(td)["next"]
+    assert td["at_rest"].tolist() == pytest.approx([1.0, 0.0, 0.0])  # at rest: below 1% of the top speed
+    assert td["throttle_saturated"].tolist() == pytest.approx([0.0, 1.0, 0.0])
+    assert td["steer_saturated"].tolist() == pytest.approx([0.0, 10 / 40, 0.0])
+
+
+def test_outside_the_u_is_away_from_it_neither_within_its_walls_nor_near_the_start():
     env = PointEnv(5, **point_robot(trap=paper_trap()))
-    td = drive(env, torch.tensor([0.0, 0.7, 0.3, math.pi, 0.0]), 350)
-    td_short = drive(PointEnv(1, **point_robot(trap=paper_trap(), max_steps=20)), torch.tensor([0.0]), 20)
-    # pinned at the front wall, past it, in the corner, behind the start, pinned
-    assert td["outside"].tolist() == [False, True, False, False, False]
+    td = drive(env, torch.tensor([0.0, 0.7, 0.3, math.pi, -1.45]), 350)
+    # pinned at the front wall, past it, in the corner, behind the start, far below beside it
+    assert td["outside"].tolist() == [False, True, False, True, True]
     assert td["escaped"].tolist() == [False, True, False, False, False]
-    assert not bool(td_short["outside"][0]) and float(td_short["bc"][0, 0]) < 2.5  # short of the mouth
-    world = env.world
-    beside = env._state.where(torch.tensor([True] + [False] * 4), env._state)
-    beside.pos[0] = torch.tensor([4.0, -5.0])  # x short of the wall, |y| outside the side walls
-    beside.blocked[0] = 0.0
-    assert bool(world.outside(beside)[0]) and not bool(world.escaped(beside)[0])
+    assert float(td["bc"][4, 0]) < 5.5 and float(td["bc"][4, 1]) < -20  # beside: x short of the wall
+    short = drive(PointEnv(1, **point_robot(trap=paper_trap(), max_steps=20)), torch.tensor([0.0]), 20)
+    assert float(short["bc"][0, 0]) < 2.5 and not bool(short["outside"][0])  # not yet at the mouth
 
 
 def test_walls_stop_at_the_first_face_entered():
