@@ -6,9 +6,9 @@ final position projected on the episode's direction); the behaviour characteriza
 (x, y). The deceptive variant puts a U-shaped trap, open towards the start, in the way of straight
 progress: going straight ends at the trap's front wall, and escaping needs a detour sideways first.
 
-Three dynamics (``dynamics``):
+Four dynamics (``dynamics``):
 
-- ``unicycle`` (the configs'): heading and speed are state. An action is (throttle, steer), each passed
+- ``unicycle``: heading and speed are state. An action is (throttle, steer), each passed
   through tanh, as a motor's torque limit saturates smoothly: the speed relaxes towards ``speed`` ×
   throttle, forwards or backwards, by ``accel`` × (throttle − speed / ``speed``) a step (10 steps' time
   constant: momentum), and the heading turns by ``turn_rate`` × steer. No action leaves the robot where
@@ -18,11 +18,14 @@ Three dynamics (``dynamics``):
   what the robots see in miniature: sin and cos of the angle to a far target on the +x axis minus the
   heading, its last move in its own frame (forward, sideways) and its speed; no absolute position and no
   clock, so it cannot learn "turn when you reach the wall".
-- ``clamped_unicycle``: the same robot with hard limits, as the studies before the fall-back study had it:
+- ``clamped_unicycle`` (the configs', every study's): the same robot with hard limits:
   each action clipped to [−1, 1], the speed moved by at most ``accel`` a step within [0, ``speed``] (no
   reverse). A robot at rest whose throttle is at or below zero sees the same observation at every step and
   never moves, under every perturbation small enough: a flat region with no gradient, which the paper's
   robots lack.
+- ``reversing_unicycle``: the clamped robot with a speed within [−``speed``, ``speed``]: a throttle below
+  zero drives it backwards, so no robot stays at rest under it; its actions are still clipped (a throttle
+  and a steering both beyond ±1 on every step give every offspring one path).
 - ``velocity``: the earliest robot. The action is a velocity (projected onto the unit disc, top speed
   ``speed``), and the policy sees (x, y, t/T): turning is free and position is known.
 
@@ -52,11 +55,12 @@ from torchrl.envs import EnvBase
 DIRECTIONS = torch.tensor(
     [[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] for k in range(8)], dtype=torch.float32
 )
-DYNAMICS = ("unicycle", "clamped_unicycle", "velocity")
-UNICYCLES = ("unicycle", "clamped_unicycle")
+DYNAMICS = ("unicycle", "clamped_unicycle", "reversing_unicycle", "velocity")
+UNICYCLES = ("unicycle", "clamped_unicycle", "reversing_unicycle")
 #: The unicycles' per-episode shares of steps on which a control had (almost) no effect at the margin: the
-#: throttle saturated (clamped: beyond ±1 or pushing the speed past a limit it is at; smooth: tanh past
-#: ``FLAT``), the steering saturated (likewise), and the robot at rest (below 1% of the top speed).
+#: throttle saturated (hard limits: beyond ±1 or pushing the speed past a limit it is at; tanh: past
+#: ``FLAT``), the steering saturated (likewise), and the robot at rest (hard limits: at zero speed; tanh:
+#: below 1% of the top speed).
 SATURATION = ("throttle_saturated", "steer_saturated", "at_rest")
 FLAT = 0.99  # |tanh| beyond this: a change of the policy's output moves the action less than 2% as much
 
@@ -207,10 +211,10 @@ class PointWorld:
             saturated = a.abs() > FLAT
             at_rest = speed.abs() < 0.01 * self.speed
             flat = flat + torch.stack([saturated[:, 0], saturated[:, 1], at_rest], dim=1)
-        elif self.dynamics == "clamped_unicycle":
+        elif self.dynamics in UNICYCLES:  # clamped (no reverse) or reversing: hard limits
             a = action.clamp(-1.0, 1.0)
             free = s.speed + self.accel * a[:, 0]
-            speed = free.clamp(0.0, self.speed)
+            speed = free.clamp(-self.speed if self.dynamics == "reversing_unicycle" else 0.0, self.speed)
             heading = s.heading + self.turn_rate * a[:, 1]
             delta = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], dim=1)
             saturated = action.abs() >= 1.0

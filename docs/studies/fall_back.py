@@ -63,6 +63,27 @@ def places(run: Run, bc: np.ndarray) -> np.ndarray:
     return out
 
 
+def world_of(run: Run, dynamics: str | None = None) -> PointWorld:
+    """The run's point robot, from its config's plain values (``dynamics``: in place of the config's, for
+    runs made before the clamped robot had its own name)."""
+    settings = {k: v for k, v in plain(OmegaConf.create(run.config).env.task.make_env).items() if k[0] != "_"}
+    settings["dynamics"] = dynamics or settings["dynamics"]
+    trap = settings.pop("trap", None)
+    trap = TrapShape(**{k: v for k, v in trap.items() if not k.startswith("_")}) if trap else None
+    return PointWorld(**settings, trap=trap)
+
+
+def with_outside(run: Run) -> list[dict]:
+    """The run's rows, ``outside_frac`` recomputed from each saved population by the robot's own
+    ``outside`` (so that runs made before its definition changed are measured as the new ones)."""
+    world, rows = world_of(run), [dict(row) for row in run.rows]
+    for g, arrays in run.populations():
+        state = PointState.initial(world.directions(torch.zeros(len(arrays["bc"]), dtype=torch.int64)))
+        state.pos = torch.as_tensor(arrays["bc"]).float()
+        rows[g]["outside_frac"] = float(world.outside(state).double().mean())
+    return rows
+
+
 def measure_counts(runs: list[Run]) -> dict:
     """Per measure: the runs ever out, ending out and falling back (ever out, not at the end)."""
     out = {}
@@ -76,7 +97,7 @@ def measure_counts(runs: list[Run]) -> dict:
     return out
 
 
-def dead_zone(run: Run) -> dict:
+def dead_zone(run: Run, dynamics: str | None = None) -> dict:
     """The run's flat regions: its largest share of identical BCs, when (if ever) the population
     collapsed for good, and the saturation shares and evolvability then and at the end."""
     rows = run.rows
@@ -96,19 +117,15 @@ def dead_zone(run: Run) -> dict:
         "collapse_generation": collapse,
         **{f"{k}_at_collapse": (at[k] if at else None) for k in keys},
         **{f"{k}_final": rows[-1][k] for k in keys},
-        "centre": centre_actions(run) if collapse is not None else None,
+        "centre": centre_actions(run, dynamics) if collapse is not None else None,
     }
 
 
-def centre_actions(run: Run) -> dict:
+def centre_actions(run: Run, dynamics: str | None = None) -> dict:
     """The final centre's own episode (noiseless, on the run's robot, with its observation statistics):
     its first action, the share of steps with the throttle at or below zero and with the steering beyond
     ±1, and where it ends."""
-    cfg = OmegaConf.create(run.config)
-    settings = {k: v for k, v in plain(cfg.env.task.make_env).items() if not k.startswith("_")}
-    trap = settings.pop("trap", None)
-    trap = TrapShape(**{k: v for k, v in trap.items() if not k.startswith("_")}) if trap else None
-    world = PointWorld(**settings, trap=trap)
+    cfg, world = OmegaConf.create(run.config), world_of(run, dynamics)
     state = torch.load(run.path / "checkpoint.pt", weights_only=True)
     policy, norm = centre_policy(cfg, state, world.obs_dim, world.act_dim)
     mean, std = norm.frozen()
@@ -124,6 +141,28 @@ def centre_actions(run: Run) -> dict:
         "steer_beyond_one": float((a[:, 1].abs() >= 1).double().mean()),
         "final_position": world.reported(s)[0].tolist(),
     }
+
+
+def run_summary(run: Run) -> dict:
+    """One run's line: the escaped fraction (final, largest), the other two measures at the end, the
+    shares of identical BCs and of steps at rest in the first and last generations, and the evolvability."""
+    first, last = run.rows[0], run.rows[-1]
+    return {
+        "run": run.path.name, "method": run.label, "seed": run.seed,
+        "escaped_final": last["escaped_frac"], "escaped_max": max(r["escaped_frac"] for r in run.rows),
+        "outside_final": last["outside_frac"], "distance_final": last["distance_mean"],
+        "identical_first": first["identical_bc_share"], "identical_final": last["identical_bc_share"],
+        "at_rest_first": first["at_rest_mean"], "at_rest_final": last["at_rest_mean"],
+        "fitness_final": last["fitness_mean"], "evolvability_final": last["evolvability"],
+    }  # fmt: skip
+
+
+def markdown(rows: list[dict]) -> str:
+    """Rows of equal keys as a markdown table, numbers to 3 decimals."""
+    keys = list(rows[0])
+    cell = lambda v: f"{v:.3f}" if isinstance(v, float) else str(v)  # noqa: E731
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    return "\n".join([*lines, *("| " + " | ".join(cell(r[k]) for k in keys) + " |" for r in rows)])
 
 
 def fall_backs(run: Run) -> list[tuple[int, int]]:
@@ -208,15 +247,18 @@ def figure(run: Run, peak: int, fall: int, path: Path) -> None:
     plt.close(fig)
 
 
-def study(dirs: list[Path], out: Path) -> dict:
+def study(dirs: list[Path], out: Path, dynamics: str | None = None) -> dict:
     """Every table of the study from the runs under ``dirs``; figures into ``out``."""
     runs = find_runs(dirs)
+    for run in runs:
+        run.rows = with_outside(run)
     out.mkdir(parents=True, exist_ok=True)
     methods = {}
     for run in runs:
         methods.setdefault(run.label, []).append(run)
     result = {"measures": {m: measure_counts(rs) for m, rs in methods.items()},
-              "dead_zone": [dead_zone(r) for r in runs], "fall_backs": []}  # fmt: skip
+              "runs": [run_summary(r) for r in runs],
+              "dead_zone": [dead_zone(r, dynamics) for r in runs], "fall_backs": []}  # fmt: skip
     noise = None
     for run in runs:
         for peak, fall in fall_backs(run):
@@ -234,13 +276,58 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("dirs", nargs="+", type=Path)
     parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--dynamics", help="the runs' robot, where their config predates its name")
     args = parser.parse_args(argv)
-    result = study(args.dirs, args.out)
-    print(json.dumps(result["measures"], indent=1))
-    for row in result["dead_zone"]:
-        print(row)
+    result = study(args.dirs, args.out, args.dynamics)
+    print(
+        markdown(
+            [{"method": m, "measure": k, **v} for m, ms in result["measures"].items() for k, v in ms.items()]
+        )
+    )
+    print(markdown(result["runs"]))
+    collapsed = [{k: z[k] for k in ("run", "collapse_generation", "grad_norm_at_collapse")} | z["centre"]
+                 for z in result["dead_zone"] if z["centre"]]  # fmt: skip
+    if collapsed:
+        print(markdown(collapsed))
+    if result["fall_backs"]:
+        print(markdown([fall_back_summary(fb) for fb in result["fall_backs"]]))
     for fb in result["fall_backs"]:
-        print(fb["run"], fb["peak"], fb["fall"], len(fb["generations"]))
+        print(f"\n{fb['run']}: peak {fb['peak']}, below half at {fb['fall']}")
+        print(markdown([diagnosis_line(g) for g in fb["generations"]]))
+
+
+def fall_back_summary(fb: dict) -> dict:
+    """A fall-back in one line: over the rise (the window before the peak) and the fall (peak to the
+    first generation below half), the mean share of not-escaped offspring in the population and in the
+    top utility tenth, the mean positive utility mass on escaped offspring against their share, and the
+    mean cosine between the step and the escape direction of the noise."""
+    line, peak, fall = {"run": fb["run"], "peak": fb["peak"], "fall": fb["fall"]}, fb["peak"], fb["fall"]
+    rise = [g for g in fb["generations"] if g["generation"] < peak]
+    for phase, gens in (
+        ("rise", rise),
+        ("fall", [g for g in fb["generations"] if peak <= g["generation"] <= fall]),
+    ):
+        trapped = [1 - g["escaped_share"] for g in gens]
+        top = [1 - g["top_tenth_places"]["past the wall"] for g in gens]
+        cos = [g["cos_gradient_escape"] for g in gens if "cos_gradient_escape" in g]
+        line[f"{phase}: not escaped, population"] = float(np.mean(trapped))
+        line[f"{phase}: not escaped, top tenth"] = float(np.mean(top))
+        line[f"{phase}: utility on escaped − their share"] = float(
+            np.mean([g["utility_share_escaped"] - g["escaped_share"] for g in gens])
+        )
+        line[f"{phase}: cos"] = float(np.mean(cos)) if cos else float("nan")
+    return line
+
+
+def diagnosis_line(g: dict) -> dict:
+    """One generation of a fall-back's diagnosis, flattened for a table."""
+    line = {"generation": g["generation"], "escaped": g["escaped_share"], "front": g["first_front_size"]}
+    for name in ("first_front", "top_tenth"):
+        for place in ("past the wall", "in the U", "short of the U", "behind the start"):
+            line[f"{name.replace('_', ' ')}: {place}"] = g[f"{name}_places"][place]
+    line["utility on escaped"] = g["utility_share_escaped"]
+    line["cos"] = g.get("cos_gradient_escape", float("nan"))
+    return line
 
 
 if __name__ == "__main__":

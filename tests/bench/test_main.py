@@ -11,7 +11,9 @@ def test_a_benchmarks_own_help_is_shown(capsys):
     assert exit_.value.code == 0 and "--steps" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("argv, message", [([], "name a benchmark: one of env, novelty"), (["bogus"], "'bogus'")])
+@pytest.mark.parametrize(
+    "argv, message", [([], "name a benchmark: one of env, novelty"), (["bogus"], "'bogus'")]
+)
 def test_no_or_an_unknown_benchmark_is_one_line_and_exit_2(capsys, argv, message):
     with pytest.raises(SystemExit) as exit_:
         main(argv)

@@ -34,6 +34,10 @@ ELSEWHERE = {
     ),
     "torchrun --nnodes": ("tests.run.test_distributed", "test_torchrun_nodes_started_with_different_configs"),
     "torchrun": ("tests.run.test_distributed", "test_torchrun_launch_matches_a_single_process"),
+    "python -m docs.studies.fall_back": (
+        "tests.docs.test_studies",
+        "test_the_diagnosis_reads_a_real_runs_populations",
+    ),
     "wandb sync": (
         "tests.run.loggers.test_wandb",
         "test_offline_run_holds_metrics_config_images_and_checkpoint",

@@ -29,7 +29,8 @@ WIDE = TrapShape(opening=0.1, depth=0.3, width=0.7)  # the earlier point robot's
 VELOCITY = {"dynamics": "velocity", "max_steps": 100}
 
 
-CLAMPED = {"dynamics": "clamped_unicycle"}
+CLAMPED = {"dynamics": "clamped_unicycle"}  # the configs' robot, named where a test is about its limits
+SMOOTH = {"dynamics": "unicycle"}
 
 
 def steer_towards(env, headings):
@@ -66,7 +67,7 @@ def test_trap_shape_rejects_non_positive_fractions(bad):
 
 
 def test_unicycle_starts_at_rest_and_its_speed_relaxes_towards_the_throttle_both_ways():
-    env = PointEnv(3, **point_robot(max_steps=30))
+    env = PointEnv(3, **point_robot(max_steps=30, **SMOOTH))
     td = env.reset()
     assert torch.equal(td["bc"], torch.zeros(3, 2))
     assert torch.equal(td["observation"], torch.tensor([[0.0, 1.0, 0.0, 0.0, 0.0]] * 3))
@@ -86,7 +87,7 @@ def test_unicycle_starts_at_rest_and_its_speed_relaxes_towards_the_throttle_both
 def test_no_small_change_of_an_action_leaves_the_unicycles_path_unchanged():
     """No flat region: a throttle below zero at rest moves the robot backwards, a saturated throttle or
     steering still moves with the policy's output, so any two actions give two paths."""
-    env = PointEnv(4, **point_robot(max_steps=50))
+    env = PointEnv(4, **point_robot(max_steps=50, **SMOOTH))
     actions = torch.tensor([[-3.0, 0.0], [-3.1, 0.0], [4.0, 3.0], [4.0, 3.1]])
     td = run(env, [actions] * 50)
     bc = td["bc"]
@@ -120,6 +121,15 @@ def test_clamped_unicycle_cannot_reverse_and_turns_at_a_bounded_rate():
     assert (sin_rel, cos_rel) == pytest.approx((-math.sin(1.0), math.cos(1.0)), abs=1e-6)
 
 
+def test_reversing_unicycle_drives_backwards_within_its_clipped_limits():
+    env = PointEnv(2, **point_robot(max_steps=30, dynamics="reversing_unicycle"))
+    td = run(env, [torch.tensor([[-1.0, 0.0], [-5.0, 0.0]])] * 30)
+    ramp = sum(min(0.01 * (t + 1), 0.1) for t in range(30))  # the clamped robot's ramp, backwards
+    assert td["bc"][:, 0].tolist() == pytest.approx([-ramp, -ramp], abs=1e-4)
+    assert env._state.speed.tolist() == pytest.approx([-0.1, -0.1])
+    assert td["at_rest"].tolist() == [0.0, 0.0] and td["throttle_saturated"].tolist() == [1.0, 1.0]
+
+
 def test_unicycle_observation_holds_no_position_and_no_clock():
     """Two robots at different places and times, with the same heading, speed and last move, see the same."""
     env = PointEnv(2, **point_robot(max_steps=100, **CLAMPED))
@@ -131,8 +141,9 @@ def test_unicycle_observation_holds_no_position_and_no_clock():
     assert torch.allclose(td["observation"][0], td["observation"][1], atol=1e-6)
 
 
-def test_unicycle_is_trapped_going_straight_and_escapes_by_a_detour():
-    env = PointEnv(4, **point_robot(trap=paper_trap()))
+@pytest.mark.parametrize("dynamics", ["clamped_unicycle", "unicycle"])
+def test_unicycle_is_trapped_going_straight_and_escapes_by_a_detour(dynamics):
+    env = PointEnv(4, **point_robot(trap=paper_trap(), dynamics=dynamics))
     td = drive(env, torch.tensor([0.0, 0.7, -0.7, 0.3]), 350)
     face = env.world.trap.front_x - env.world.trap.thickness / 2
     assert float(td["fitness"][0]) == pytest.approx(face + 0.5 * 0.1)  # pinned, pressing at top speed
@@ -161,7 +172,7 @@ def test_the_clamped_unicycle_counts_the_steps_its_controls_are_saturated_and_at
 
 
 def test_the_unicycle_counts_the_steps_its_tanh_is_flat_and_at_rest():
-    env = PointEnv(3, **point_robot(max_steps=40))
+    env = PointEnv(3, **point_robot(max_steps=40, **SMOOTH))
     td = env.reset()
     for t in range(40):
         # no throttle at all (at rest throughout); tanh(3) > 0.99 with the steering flat for 10 steps;
