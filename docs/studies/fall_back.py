@@ -297,25 +297,26 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def fall_back_summary(fb: dict) -> dict:
-    """A fall-back in one line: over the rise (the window before the peak) and the fall (peak to the
-    first generation below half), the mean share of not-escaped offspring in the population and in the
-    top utility tenth, the mean positive utility mass on escaped offspring against their share, and the
-    mean cosine between the step and the escape direction of the noise."""
-    line, peak, fall = {"run": fb["run"], "peak": fb["peak"], "fall": fb["fall"]}, fb["peak"], fb["fall"]
-    rise = [g for g in fb["generations"] if g["generation"] < peak]
-    for phase, gens in (
-        ("rise", rise),
-        ("fall", [g for g in fb["generations"] if peak <= g["generation"] <= fall]),
-    ):
-        trapped = [1 - g["escaped_share"] for g in gens]
-        top = [1 - g["top_tenth_places"]["past the wall"] for g in gens]
-        cos = [g["cos_gradient_escape"] for g in gens if "cos_gradient_escape" in g]
-        line[f"{phase}: not escaped, population"] = float(np.mean(trapped))
-        line[f"{phase}: not escaped, top tenth"] = float(np.mean(top))
-        line[f"{phase}: utility on escaped − their share"] = float(
-            np.mean([g["utility_share_escaped"] - g["escaped_share"] for g in gens])
+    """A fall-back in one line: over the rise (the window before the peak) and the fall (from the peak to
+    the generation before the first one below half), in the generations holding both escaped and
+    not-escaped offspring, the mean share of the not-escaped in the population and in the top utility
+    tenth, the mean positive utility mass on escaped offspring against their share, and the mean cosine
+    between the step and the escape direction of the noise."""
+    peak, fall = fb["peak"], fb["fall"]
+    mixed = [g for g in fb["generations"] if "cos_gradient_escape" in g]
+    phases = {"rise": [g for g in mixed if g["generation"] < peak],
+              "fall": [g for g in mixed if peak <= g["generation"] < fall]}  # fmt: skip
+    line = {"run": fb["run"], "peak": peak, "fall": fall, "fall: generations": len(phases["fall"])}
+    for phase, gens in phases.items():
+        mean = (lambda values: float(np.mean(values))) if gens else (lambda values: float("nan"))
+        line[f"{phase}: not escaped, population"] = mean([1 - g["escaped_share"] for g in gens])
+        line[f"{phase}: not escaped, top tenth"] = mean(
+            [1 - g["top_tenth_places"]["past the wall"] for g in gens]
         )
-        line[f"{phase}: cos"] = float(np.mean(cos)) if cos else float("nan")
+        line[f"{phase}: utility on escaped − their share"] = mean(
+            [g["utility_share_escaped"] - g["escaped_share"] for g in gens]
+        )
+        line[f"{phase}: cos"] = mean([g["cos_gradient_escape"] for g in gens])
     return line
 
 

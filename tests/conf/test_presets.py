@@ -32,7 +32,8 @@ def sweep_jobs(preset: str) -> list[list[str]]:
     return [job for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
 
 
-SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant"}  # grids of another shape, tested on their own below
+#: grids of another shape, tested on their own below
+SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant", "fall_back"}
 
 
 def test_every_preset_is_tested():
@@ -59,6 +60,20 @@ def test_preset_grid_and_budget(preset):
             assert cfg.sigma == 0.02 and cfg.mirrored
             assert (cfg.optimizer.lr, cfg.optimizer.weight_decay) == (0.01, 0.005)
             assert cfg.env.task.max_steps == steps
+
+
+def test_the_fall_back_preset_keeps_every_generation_of_es_and_qe_es_with_the_robots_measures():
+    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs("fall_back")]
+    grid = {(j["objective"], int(j["seed"])) for j in jobs}
+    assert len(jobs) == len(grid) == 2 * 10
+    assert grid == set(itertools.product({"es", "quality_evolvability"}, range(10)))
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("config", overrides=["+experiment=fall_back", "objective=quality_evolvability"])
+        settings(cfg)
+        assert (cfg.env.name, cfg.population, cfg.generations) == ("deceptive_point", 1000, 200)
+        assert cfg.output.population_every == 1 and cfg.env.task.make_env.dynamics == "clamped_unicycle"
+        assert set(cfg.env.task.extra_keys) == {"escaped", "outside", "distance", "throttle_saturated",
+                                                "steer_saturated", "at_rest"}  # fmt: skip
 
 
 def test_trap_sweep_grid_spans_the_paper_trap_to_the_wide_one():

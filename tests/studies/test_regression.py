@@ -29,7 +29,7 @@ from qe.run.launch import train
 def run(compose_cfg, tmp_path, objective, seed, generations):
     cfg = compose_cfg(
         f"objective={objective}", "env=deceptive_point", f"seed={seed}", f"generations={generations}",
-        "workers=2", "logger=local", "progress=false", "output.histogram=false",
+        "workers=1", "env.task.batch_size=1005", "logger=local", "progress=false", "output.histogram=false",
         "output.population_every=1000",
     )  # fmt: skip
     rows = train(cfg, str(tmp_path / f"{objective}_s{seed}")).outputs.read_metrics()
