@@ -124,8 +124,8 @@ def episode_direction(seed: int) -> int:
 @dataclass
 class PointState:
     """K robots: position, the part of the last move walls stopped, heading, speed, last move, steps, the
-    episode's direction (a unit vector), and how many steps so far had a saturated control (``flat``:
-    throttle, steering, and at rest: the ``SATURATION`` counts)."""
+    episode's direction (a unit vector), and, where the world keeps them, how many steps so far had a
+    saturated control (``flat``: the ``SATURATION`` counts; no columns otherwise)."""
 
     pos: Tensor
     blocked: Tensor
@@ -137,12 +137,12 @@ class PointState:
     flat: Tensor
 
     @classmethod
-    def initial(cls, direction: Tensor) -> PointState:
+    def initial(cls, direction: Tensor, counters: int = 0) -> PointState:
         n = direction.shape[0]
         zero = torch.zeros(n)
         return cls(
             torch.zeros(n, 2), torch.zeros(n, 2), zero, zero, torch.zeros(n, 2), zero.long(), direction,
-            torch.zeros(n, len(SATURATION)),
+            torch.zeros(n, counters),
         )  # fmt: skip
 
     def where(self, mask: Tensor, other: PointState) -> PointState:
@@ -168,6 +168,7 @@ class PointWorld:
         trap: TrapShape | None,
         wall_thickness: float,
         compliance: float,
+        diagnostics: bool,
     ) -> None:
         if dynamics not in DYNAMICS:
             raise ValueError(f"dynamics={dynamics!r}; choose one of {list(DYNAMICS)}")
@@ -185,6 +186,10 @@ class PointWorld:
         self.directional = directional
         self.trap = trap.in_metres(self.reach, wall_thickness) if trap is not None else None
         self.compliance = float(compliance)
+        if not isinstance(diagnostics, bool):
+            raise ValueError(f"diagnostics must be true or false, got {diagnostics!r}")
+        self.diagnostics = diagnostics
+        self.counters = len(SATURATION) if diagnostics and dynamics in UNICYCLES else 0
         self.walls = self.trap.boxes() if self.trap is not None else torch.zeros(0, 4)
         self.geometry = {"boxes": self.walls.tolist()} if self.trap is not None else None
         self.obs_dim = (5 if dynamics in UNICYCLES else 3) + (2 if directional else 0)
@@ -208,18 +213,20 @@ class PointWorld:
             speed = s.speed + self.accel * (a[:, 0] - s.speed / self.speed)
             heading = s.heading + self.turn_rate * a[:, 1]
             delta = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], dim=1)
-            saturated = a.abs() > FLAT
-            at_rest = speed.abs() < 0.01 * self.speed
-            flat = flat + torch.stack([saturated[:, 0], saturated[:, 1], at_rest], dim=1)
+            if self.counters:
+                saturated = a.abs() > FLAT
+                at_rest = speed.abs() < 0.01 * self.speed
+                flat = flat + torch.stack([saturated[:, 0], saturated[:, 1], at_rest], dim=1)
         elif self.dynamics in UNICYCLES:  # clamped (no reverse) or reversing: hard limits
             a = action.clamp(-1.0, 1.0)
             free = s.speed + self.accel * a[:, 0]
             speed = free.clamp(-self.speed if self.dynamics == "reversing_unicycle" else 0.0, self.speed)
             heading = s.heading + self.turn_rate * a[:, 1]
             delta = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], dim=1)
-            saturated = action.abs() >= 1.0
-            throttle = saturated[:, 0] | (free != speed)
-            flat = flat + torch.stack([throttle, saturated[:, 1], speed == 0], dim=1)
+            if self.counters:
+                saturated = action.abs() >= 1.0
+                throttle = saturated[:, 0] | (free != speed)
+                flat = flat + torch.stack([throttle, saturated[:, 1], speed == 0], dim=1)
         else:
             speed, heading = s.speed, s.heading
             norm = torch.linalg.vector_norm(action, dim=1, keepdim=True)
@@ -281,18 +288,26 @@ class PointWorld:
         within = (x >= trap.opening_x) & (x <= trap.front_x + t) & (y <= trap.half_width + t)
         return ~within & (torch.linalg.vector_norm(pos, dim=1) > trap.opening_x)
 
+    def diagnostic_keys(self) -> tuple[str, ...]:
+        """What ``results`` adds with ``diagnostics``: the distance from the start, ``outside`` with a
+        trap, and a unicycle's ``SATURATION`` shares so far."""
+        if not self.diagnostics:
+            return ()
+        return ("distance", *(("outside",) if self.trap is not None else ()), *SATURATION[: self.counters])
+
     def results(self, s: PointState) -> dict[str, Tensor]:
-        """What every step reports: observation, fitness, BC, the distance from the start, the unicycle's
-        ``SATURATION`` shares so far (and ``escaped`` and ``outside`` with a trap)."""
+        """What every step reports: observation, fitness, BC (and ``escaped`` with a trap), and with
+        ``diagnostics`` the ``diagnostic_keys``, which cost the step time and so are off unless asked."""
         bc = self.reported(s)
-        out = {"observation": self.observation(s), "fitness": self.fitness(s), "bc": bc,
-               "distance": torch.linalg.vector_norm(bc, dim=1)}  # fmt: skip
-        if self.dynamics in UNICYCLES:
-            shares = s.flat / s.t.clamp(min=1)[:, None]
-            out.update({key: shares[:, i] for i, key in enumerate(SATURATION)})
+        out = {"observation": self.observation(s), "fitness": self.fitness(s), "bc": bc}
         if self.trap is not None:
             out["escaped"] = self.escaped(s)
-            out["outside"] = self.outside(s)
+        if self.diagnostics:
+            out["distance"] = torch.linalg.vector_norm(bc, dim=1)
+            if self.trap is not None:
+                out["outside"] = self.outside(s)
+            shares = s.flat / s.t.clamp(min=1)[:, None]
+            out.update({key: shares[:, i] for i, key in enumerate(SATURATION[: self.counters])})
         return out
 
 
@@ -313,13 +328,12 @@ class PointEnv(EnvBase):
             bc=Unbounded(shape=(n, 2)),
             shape=(n,),
         )
-        obs["distance"] = Unbounded(shape=(n,))
-        if w.dynamics in UNICYCLES:
-            for key in SATURATION:
-                obs[key] = Unbounded(shape=(n,))
         if w.trap is not None:
             obs["escaped"] = Categorical(2, shape=(n,), dtype=torch.bool)
-            obs["outside"] = Categorical(2, shape=(n,), dtype=torch.bool)
+        for key in w.diagnostic_keys():
+            obs[key] = (
+                Categorical(2, shape=(n,), dtype=torch.bool) if key == "outside" else Unbounded(shape=(n,))
+            )
         self.observation_spec = obs
         smooth = w.dynamics == "unicycle"  # its controls saturate through tanh: any real action is one
         self.action_spec = Unbounded(shape=(n, w.act_dim)) if smooth else Bounded(-1.0, 1.0, (n, w.act_dim))
@@ -351,7 +365,7 @@ class PointEnv(EnvBase):
         if tensordict is not None and "episode_seed" in tensordict.keys():
             seeds = tensordict["episode_seed"].reshape(n).to(torch.int64)
             self._seeds = torch.where(mask, seeds, self._seeds)
-        fresh = PointState.initial(self.world.directions(self._seeds))
+        fresh = PointState.initial(self.world.directions(self._seeds), self.world.counters)
         self._state = fresh if self._state is None or mask.all() else self._state.where(mask, fresh)
         return self._state_td()
 
@@ -389,7 +403,7 @@ class PointGymEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         k = int(self.np_random.integers(8)) if self.world.directional else 0
-        self._state = PointState.initial(DIRECTIONS[k][None].clone())
+        self._state = PointState.initial(DIRECTIONS[k][None].clone(), self.world.counters)
         return self._observe()
 
     def step(self, action):

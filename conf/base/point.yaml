@@ -13,6 +13,7 @@ task:
     turn_rate: 0.05       # heading change per step at full steer (rad): a quarter turn takes 32 steps
     compliance: 0.5       # a robot pressing into a wall reports 0.5 × the blocked move inside it
     wall_thickness: 0.2   # metres; above the top speed, so no robot tunnels through a wall
+    diagnostics: false    # true: each step also reports distance, outside and the controls' saturation shares (for env.task.extra_keys; they cost step time)
     directional: false
     trap: null
   max_steps: ${.make_env.max_steps}

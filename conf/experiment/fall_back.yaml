@@ -13,6 +13,8 @@ output:
   population_every: 1
 env:
   task:
+    make_env:
+      diagnostics: true   # the robot's distance, outside and saturation shares (extra_keys below)
     batch_size: 1005      # every episode of a generation in one wave (one worker per job); changes the speed only
     extra_keys: [escaped, outside, distance, throttle_saturated, steer_saturated, at_rest]
 hydra:

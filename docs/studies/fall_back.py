@@ -68,9 +68,15 @@ def world_of(run: Run, dynamics: str | None = None) -> PointWorld:
     runs made before the clamped robot had its own name)."""
     settings = {k: v for k, v in plain(OmegaConf.create(run.config).env.task.make_env).items() if k[0] != "_"}
     settings["dynamics"] = dynamics or settings["dynamics"]
+    settings.setdefault("diagnostics", False)  # runs made before the robot had the key; not needed here
     trap = settings.pop("trap", None)
     trap = TrapShape(**{k: v for k, v in trap.items() if not k.startswith("_")}) if trap else None
     return PointWorld(**settings, trap=trap)
+
+
+def at_start(world: PointWorld, n: int) -> PointState:
+    """``n`` of the world's robots at the start of episode seed 0."""
+    return PointState.initial(world.directions(torch.zeros(n, dtype=torch.int64)), world.counters)
 
 
 def with_outside(run: Run) -> list[dict]:
@@ -78,7 +84,9 @@ def with_outside(run: Run) -> list[dict]:
     ``outside`` (so that runs made before its definition changed are measured as the new ones)."""
     world, rows = world_of(run), [dict(row) for row in run.rows]
     for g, arrays in run.populations():
-        state = PointState.initial(world.directions(torch.zeros(len(arrays["bc"]), dtype=torch.int64)))
+        state = PointState.initial(
+            world.directions(torch.zeros(len(arrays["bc"]), dtype=torch.int64)), world.counters
+        )
         state.pos = torch.as_tensor(arrays["bc"]).float()
         rows[g]["outside_frac"] = float(world.outside(state).double().mean())
     return rows
@@ -129,7 +137,7 @@ def centre_actions(run: Run, dynamics: str | None = None) -> dict:
     state = torch.load(run.path / "checkpoint.pt", weights_only=True)
     policy, norm = centre_policy(cfg, state, world.obs_dim, world.act_dim)
     mean, std = norm.frozen()
-    s, actions = PointState.initial(world.directions(torch.zeros(1, dtype=torch.int64))), []
+    s, actions = at_start(world, 1), []
     for _ in range(world.max_steps):
         action = policy(norm.normalize(world.observation(s), mean, std))[0].clone()
         actions.append(action)
@@ -213,10 +221,10 @@ def diagnose(run: Run, generations: list[int], noise) -> list[dict]:
             row[f"{name}_places"] = {p: float((where[members] == i).mean()) for i, p in enumerate(PLACES)}
         row["utility_share_escaped"] = float(positive[escaped].sum() / positive.sum())
         if escaped.any() and (~escaped).any():
-            eps = noise.get(torch.as_tensor(arrays["noise_offset"]), arrays["gradient"].shape[0]).double()
+            eps = noise.get(torch.as_tensor(arrays["noise_offset"]), arrays["center"].shape[0]).double()
             eps = eps * torch.as_tensor(arrays["noise_sign"]).double()[:, None]
             direction = eps[torch.as_tensor(escaped)].mean(0) - eps[torch.as_tensor(~escaped)].mean(0)
-            grad = torch.as_tensor(arrays["gradient"]).double()
+            grad = (torch.as_tensor(u)[:, None] * eps).sum(0)  # the step's direction, g ∝ Σ u_i s_i ε_i
             row["cos_gradient_escape"] = float(torch.nn.functional.cosine_similarity(grad, direction, dim=0))
         rows.append(row)
     return rows

@@ -24,10 +24,10 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(prog="python -m qe.bench", description=__doc__, add_help=False)
     parser.add_argument("name", nargs="?", choices=sorted(BENCHES))
-    args, rest = parser.parse_known_args(argv[:1])
     if argv[:1] in (["-h"], ["--help"]):
         parser.print_help()
         raise SystemExit(0)
+    args, _ = parser.parse_known_args(argv[:1])
     if args.name is None:
         parser.error(f"name a benchmark: one of {', '.join(sorted(BENCHES))}")
     BENCHES[args.name](argv[1:])

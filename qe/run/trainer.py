@@ -62,8 +62,8 @@ def population_metrics(ev: Evaluation) -> dict:
 
 def snapshot(gen: Generation) -> dict[str, Tensor]:
     """What a generation's population snapshot keeps: each offspring's fitness, BC and extras, its
-    utility, its noise (table offset and sign: with the run's noise table and the centre, its θ) and the
-    step direction, so that a study can ask which offspring moved the centre where."""
+    utility, its noise (table offset and sign) and the centre: with the run's noise table, each θ_i and
+    the step g = Σ u_i s_i ε_i / (P σ), so that a study can ask which offspring moved the centre where."""
     off = gen.offspring
     return {
         "fitness": gen.evaluation.fitness,
@@ -73,7 +73,6 @@ def snapshot(gen: Generation) -> dict[str, Tensor]:
         "noise_offset": off.offsets[off.noise_index],
         "noise_sign": off.signs,
         "center": off.center,
-        "gradient": gen.gradient,
     }
 
 

@@ -7,7 +7,8 @@ import torch
 from tensordict import TensorDict
 
 import envs  # noqa: F401
-from envs import PointEnv, PointWorld, TrapShape
+from envs import PointEnv, PointGymEnv, PointWorld, TrapShape
+from envs.point import DIRECTIONS, PointState
 from qe.evaluation.policy import MLPPolicy
 from qe.evaluation.records import Jobs, assemble
 from qe.evaluation.rollout import EpisodeStream
@@ -31,6 +32,7 @@ VELOCITY = {"dynamics": "velocity", "max_steps": 100}
 
 CLAMPED = {"dynamics": "clamped_unicycle"}  # the configs' robot, named where a test is about its limits
 SMOOTH = {"dynamics": "unicycle"}
+DIAGNOSED = {"diagnostics": True}  # the distance, outside and saturation shares reported
 
 
 def steer_towards(env, headings):
@@ -122,7 +124,7 @@ def test_clamped_unicycle_cannot_reverse_and_turns_at_a_bounded_rate():
 
 
 def test_reversing_unicycle_drives_backwards_within_its_clipped_limits():
-    env = PointEnv(2, **point_robot(max_steps=30, dynamics="reversing_unicycle"))
+    env = PointEnv(2, **point_robot(max_steps=30, dynamics="reversing_unicycle", **DIAGNOSED))
     td = run(env, [torch.tensor([[-1.0, 0.0], [-5.0, 0.0]])] * 30)
     ramp = sum(min(0.01 * (t + 1), 0.1) for t in range(30))  # the clamped robot's ramp, backwards
     assert td["bc"][:, 0].tolist() == pytest.approx([-ramp, -ramp], abs=1e-4)
@@ -156,7 +158,7 @@ def test_unicycle_is_trapped_going_straight_and_escapes_by_a_detour(dynamics):
 
 
 def test_the_clamped_unicycle_counts_the_steps_its_controls_are_saturated_and_at_rest():
-    env = PointEnv(3, **point_robot(max_steps=40, **CLAMPED))
+    env = PointEnv(3, **point_robot(max_steps=40, **CLAMPED, **DIAGNOSED))
     td = env.reset()
     for t in range(40):
         # braking at rest; full throttle (top speed from step 10, where it pushes past the limit) with
@@ -172,7 +174,7 @@ def test_the_clamped_unicycle_counts_the_steps_its_controls_are_saturated_and_at
 
 
 def test_the_unicycle_counts_the_steps_its_tanh_is_flat_and_at_rest():
-    env = PointEnv(3, **point_robot(max_steps=40, **SMOOTH))
+    env = PointEnv(3, **point_robot(max_steps=40, **SMOOTH, **DIAGNOSED))
     td = env.reset()
     for t in range(40):
         # no throttle at all (at rest throughout); tanh(3) > 0.99 with the steering flat for 10 steps;
@@ -185,14 +187,35 @@ def test_the_unicycle_counts_the_steps_its_tanh_is_flat_and_at_rest():
 
 
 def test_outside_the_u_is_away_from_it_neither_within_its_walls_nor_near_the_start():
-    env = PointEnv(5, **point_robot(trap=paper_trap()))
+    env = PointEnv(5, **point_robot(trap=paper_trap(), **DIAGNOSED))
     td = drive(env, torch.tensor([0.0, 0.7, 0.3, math.pi, -1.45]), 350)
     # pinned at the front wall, past it, in the corner, behind the start, far below beside it
     assert td["outside"].tolist() == [False, True, False, True, True]
     assert td["escaped"].tolist() == [False, True, False, False, False]
     assert float(td["bc"][4, 0]) < 5.5 and float(td["bc"][4, 1]) < -20  # beside: x short of the wall
-    short = drive(PointEnv(1, **point_robot(trap=paper_trap(), max_steps=20)), torch.tensor([0.0]), 20)
+    short = drive(
+        PointEnv(1, **point_robot(trap=paper_trap(), max_steps=20, **DIAGNOSED)), torch.tensor([0.0]), 20
+    )
     assert float(short["bc"][0, 0]) < 2.5 and not bool(short["outside"][0])  # not yet at the mouth
+
+
+def test_diagnostics_are_reported_only_when_asked_and_alike_by_the_gymnasium_env():
+    plain = PointWorld(**point_robot(trap=paper_trap()))
+    assert set(plain.results(PointState.initial(DIRECTIONS[:1]))) == {
+        "observation",
+        "fitness",
+        "bc",
+        "escaped",
+    }
+    single = PointGymEnv(**point_robot(trap=paper_trap(), **DIAGNOSED))
+    single.reset(seed=0)
+    for _ in range(50):
+        _, _, _, _, info = single.step(np.array([1.0, 0.5], dtype=np.float32))
+    batched = PointEnv(1, **point_robot(trap=paper_trap(), **DIAGNOSED))
+    td = run(batched, [torch.tensor([[1.0, 0.5]])] * 50)
+    for key in ("distance", "outside", "throttle_saturated", "steer_saturated", "at_rest"):
+        assert float(info[key]) == pytest.approx(float(td[key][0]), abs=1e-6), key
+    assert info["outside"].dtype == np.bool_ and info["distance"].dtype == np.float32
 
 
 def test_walls_stop_at_the_first_face_entered():
@@ -285,7 +308,7 @@ def test_partial_reset_restarts_only_the_chosen_robots():
     ],
 )
 def test_gymnasium_env_through_torchrl_matches_the_batched_env(env_id, kwargs):
-    keys = ["distance", "at_rest", *(["escaped", "outside"] if "trap" in kwargs else [])]
+    keys = ["escaped"] if "trap" in kwargs else []
     info_keys = ["fitness", "bc", *keys]
     policy = {"hidden": [16]}
     batched = env_task(functools.partial(PointEnv, **point_robot(**kwargs)), policy, 350, 4, extra_keys=keys)

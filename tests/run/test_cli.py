@@ -121,6 +121,7 @@ def test_function_task_from_the_command_line_improves_fitness(tmp_path):
         ("sigma=0", "sigma=0 is not allowed; it must be a finite number > 0"),
         ("optimizer.lr=-1", "optimizer: Invalid learning rate: -1"),
         ("env.fn=nowhere.module:fn", "cannot import module 'nowhere.module'"),
+        ("env.task.extra_keys=[escaped,distance]", "it must be among the env's reports: ['escaped']"),
         ("env.fn=tests.faults:wrong_fitness_shape", "returned fitness of shape (2, 1), expected (2,)"),
         ("env.fn=tests.faults:no_bc", "must return a dict with 'fitness' and 'bc'"),
         ("objective=quality", "unknown objective 'quality'; choose one of ['entropy_evolvability', 'es',"),

@@ -172,16 +172,17 @@ def test_a_refused_resume_is_one_line_and_exit_2(tmp_path):
 
 
 def test_a_snapshot_holds_what_rebuilds_each_offspring_and_the_step(compose_cfg, tmp_path):
-    cfg = compose_cfg(*POINT_FAST, "objective=quality_evolvability", "generations=2",
-                      "env.task.extra_keys=[escaped,distance,at_rest]")  # fmt: skip
+    diagnosed = ["env.task.make_env.diagnostics=true", "env.task.extra_keys=[escaped,distance,at_rest]"]
+    cfg = compose_cfg(*POINT_FAST, "objective=quality_evolvability", "generations=2", *diagnosed)
     trainer = train(cfg, str(tmp_path))
     with np.load(tmp_path / "population" / "gen_00000.npz") as data:
         snap = {k: torch.as_tensor(data[k]) for k in data.files}
     noise = NoiseTable(cfg.noise.size, cfg.noise.seed)
     eps = noise.get(snap["noise_offset"], snap["center"].numel()).double() * snap["noise_sign"][:, None]
     grad = (snap["utilities"][:, None] * eps).sum(0) / (cfg.population * cfg.sigma)
-    assert torch.allclose(grad.float(), snap["gradient"], atol=1e-6)  # g = Σ u_i s_i ε_i / (P σ)
-    assert float(snap["gradient"].norm()) == pytest.approx(trainer.rows[0]["grad_norm"], rel=1e-6)
+    assert float(grad.norm()) == pytest.approx(trainer.rows[0]["grad_norm"], rel=1e-5)  # g = Σ u s ε / (P σ)
+    step = trainer.strategy.center - snap["center"]  # Adam's first step: along g, element by element
+    assert float(torch.nn.functional.cosine_similarity(step.double(), grad, dim=0)) > 0.5
     assert snap["utilities"].shape == snap["fitness"].shape == (cfg.population,)
     row = trainer.rows[0]
     assert row["distance_mean"] == pytest.approx(float(snap["bc"].norm(dim=1).mean()), rel=1e-5)

@@ -67,6 +67,9 @@ class EnvTask(Task):
             probe = self.env
         except ValueError as err:  # the env's own check of its settings
             raise checks.within("make_env", err) from None
+        reported = sorted(set(probe.observation_spec.keys()) - {"observation", "fitness", "bc"})
+        if not set(self.extra_keys) <= set(reported):  # a key no episode would have, refused before any
+            raise checks.refuse("extra_keys", list(self.extra_keys), f"among the env's reports: {reported}")
         obs_dim = probe.observation_spec["observation"].shape[-1]
         act_dim = probe.action_spec.shape[-1]
         self.policy = checks.nested("policy", MLPPolicy, obs_dim, act_dim, **policy)
