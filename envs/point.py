@@ -18,14 +18,14 @@ Four dynamics (``dynamics``):
   what the robots see in miniature: sin and cos of the angle to a far target on the +x axis minus the
   heading, its last move in its own frame (forward, sideways) and its speed; no absolute position and no
   clock, so it cannot learn "turn when you reach the wall".
-- ``clamped_unicycle`` (the configs', every study's): the same robot with hard limits:
+- ``clamped_unicycle`` (the earlier studies'): the same robot with hard limits:
   each action clipped to [−1, 1], the speed moved by at most ``accel`` a step within [0, ``speed``] (no
   reverse). A robot at rest whose throttle is at or below zero sees the same observation at every step and
   never moves, under every perturbation small enough: a flat region with no gradient, which the paper's
   robots lack.
-- ``reversing_unicycle``: the clamped robot with a speed within [−``speed``, ``speed``]: a throttle below
-  zero drives it backwards, so no robot stays at rest under it; its actions are still clipped (a throttle
-  and a steering both beyond ±1 on every step give every offspring one path).
+- ``reversing_unicycle`` (the configs'): the clamped robot with a speed within [−``speed``, ``speed``]:
+  a throttle below zero drives it backwards, so no robot stays at rest under it; its actions are still
+  clipped (a throttle and a steering both beyond ±1 on every step give every offspring one path).
 - ``velocity``: the earliest robot. The action is a velocity (projected onto the unit disc, top speed
   ``speed``), and the policy sees (x, y, t/T): turning is free and position is known.
 

@@ -176,7 +176,7 @@ def paper_update_seconds(repeats: int = 3) -> dict:
 
     es = OpenES(p, 0.02, True, 5, 0, noise, adam, lambda generator: torch.zeros(d))
     objectives = {"fitness": Fitness(), "evolvability": VarianceEvolvability(centered_bc_ranks=False)}
-    selection = Selection(objectives, NSGA2Ranker(normalization="population"))
+    selection = Selection(objectives, NSGA2Ranker(normalization="population", crowding=True))
     best = float("inf")
     for g in range(repeats):
         fitness, bc = torch.randn(p, dtype=torch.float64), torch.randn(p, 2, dtype=torch.float64)

@@ -21,7 +21,7 @@ def evaluation(p=8, seed=0):
     [
         (
             {"f": Fitness()},
-            NSGA2Ranker(normalization="population"),
+            NSGA2Ranker(normalization="population", crowding=True),
             "NSGA2Ranker ranks at least 2 objectives, got 1: ['f']",
         ),
         (
@@ -40,12 +40,13 @@ def test_scores_are_one_column_per_objective_in_order_and_utilities_rank_them():
     ev = evaluation()
     sel = Selection(
         {"f": Fitness(), "e": VarianceEvolvability(centered_bc_ranks=False)},
-        NSGA2Ranker(normalization="population"),
+        NSGA2Ranker(normalization="population", crowding=True),
     )
     scores = sel.scores(ev)
     assert torch.equal(scores[:, 0], ev.fitness.double())
     assert torch.allclose(scores[:, 1], ((ev.bc - ev.bc.mean(0)) ** 2).sum(1).double())
-    assert torch.equal(sel.utilities(ev), NSGA2Ranker(normalization="population")(scores).double())
+    ranker = NSGA2Ranker(normalization="population", crowding=True)
+    assert torch.equal(sel.utilities(ev), ranker(scores).double())
 
 
 def test_stateful_objective_updates_after_each_generation_and_round_trips_its_state():
@@ -86,7 +87,8 @@ def test_hooks_reach_every_part_in_order_and_metrics_are_named_after_them():
         def metrics(self):
             return {"calls": float(len(seen))}
 
-    sel = Selection({"a": Recorder("a"), "b": Recorder("b")}, NSGA2Ranker(normalization="population"))
+    ranker = NSGA2Ranker(normalization="population", crowding=True)
+    sel = Selection({"a": Recorder("a"), "b": Recorder("b")}, ranker)
     sel.observe(evaluation(p=2), 4)
     sel.update(generation(evaluation(), evaluation(p=2), 4))
     assert seen == [("observe", "a", 4), ("observe", "b", 4), ("update", "a", 4), ("update", "b", 4)]

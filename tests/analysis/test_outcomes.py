@@ -51,8 +51,8 @@ def test_the_share_without_the_outcome_in_the_top_tenth_re_ranks_with_the_runs_o
     [row] = fall_back_shares(run, "escaped")  # the all-escaped snapshot has nothing to compare
     f, b = torch.as_tensor(fitness), torch.as_tensor(bc)
     columns = [Fitness()(fitness=f, bc=b), VarianceEvolvability(centered_bc_ranks=False)(fitness=f, bc=b)]
-    top = torch.argsort(NSGA2Ranker(normalization="population")(torch.stack(columns, dim=1)), descending=True,
-                        stable=True)[:20]  # fmt: skip
+    ranker = NSGA2Ranker(normalization="population", crowding=True)
+    top = torch.argsort(ranker(torch.stack(columns, dim=1)), descending=True, stable=True)[:20]
     assert row["generation"] == 10
     assert row["not_share"] == pytest.approx(float((~escaped).mean()))
     assert row["not_top_share"] == pytest.approx(float((~torch.as_tensor(escaped)[top]).double().mean()))

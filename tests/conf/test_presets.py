@@ -33,7 +33,7 @@ def sweep_jobs(preset: str) -> list[list[str]]:
 
 
 #: grids of another shape, tested on their own below
-SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant", "fall_back"}
+SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant", "fall_back", "directional"}
 
 
 def test_every_preset_is_tested():
@@ -71,9 +71,21 @@ def test_the_fall_back_preset_keeps_every_generation_of_es_and_qe_es_with_the_ro
         cfg = compose("config", overrides=["+experiment=fall_back", "objective=quality_evolvability"])
         settings(cfg)
         assert (cfg.env.name, cfg.population, cfg.generations) == ("deceptive_point", 1000, 200)
-        assert cfg.output.population_every == 1 and cfg.env.task.make_env.dynamics == "clamped_unicycle"
+        assert cfg.output.population_every == 1 and cfg.env.task.make_env.dynamics == "reversing_unicycle"
         assert set(cfg.env.task.extra_keys) == {"escaped", "outside", "distance", "throttle_saturated",
                                                 "steer_saturated", "at_rest"}  # fmt: skip
+
+
+def test_the_directional_preset_runs_es_and_qe_es_on_the_configs_robot():
+    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs("directional")]
+    assert {(j["objective"], int(j["seed"])) for j in jobs} == set(
+        itertools.product({"es", "quality_evolvability"}, range(10))
+    )
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("config", overrides=["+experiment=directional", "objective=quality_evolvability"])
+        settings(cfg)
+        assert (cfg.env.name, cfg.population, cfg.generations) == ("directional_point", 1000, 200)
+        assert cfg.env.task.make_env.directional and cfg.env.task.make_env.dynamics == "reversing_unicycle"
 
 
 def test_trap_sweep_grid_spans_the_paper_trap_to_the_wide_one():
@@ -116,3 +128,11 @@ def test_novelty_presets_compare_conti_et_als_methods_with_es_and_qe_es(preset):
             assert (cfg.population, cfg.generations, cfg.sigma) == (population, generations, 0.02)
             assert cfg.output.population_every == every
             assert cfg.strategy.get("agents", 1) == (5 if method.startswith("novelty") else 1)  # Conti's M
+
+
+@pytest.mark.parametrize("preset", ["study_point", "trap_sweep", "novelty_point"])
+def test_the_earlier_point_studies_keep_the_robot_they_were_measured_on(preset):
+    with initialize_config_module("conf", version_base="1.3"):
+        assert compose("config").env.task.make_env.dynamics == "reversing_unicycle"
+        cfg = compose("config", overrides=[f"+experiment={preset}"])
+        assert cfg.env.task.make_env.dynamics == "clamped_unicycle"

@@ -60,13 +60,15 @@ class NSGA2Ranker(Ranker):
 
     Each offspring (both mirrors) is its own point. ``normalization`` chooses the range that crowding
     distances are divided by: ``population`` (the QE-ES code's, as the configs set it) or ``front``
-    (textbook NSGA-II).
+    (textbook NSGA-II). ``crowding=False`` orders each front by index alone (an ablation: what the
+    fronts decide without the crowding order inside them).
     """
 
     objectives = (2, None)
 
-    def __init__(self, normalization: str) -> None:
+    def __init__(self, normalization: str, crowding: bool) -> None:
         self.normalization = checks.choice("normalization", normalization, NORMALIZATIONS)
+        self.crowding = checks.boolean("crowding", crowding)
 
     def order(self, scores: Tensor) -> np.ndarray:
         """Offspring indices from best to worst."""
@@ -76,6 +78,8 @@ class NSGA2Ranker(Ranker):
                 f"NSGA2Ranker needs at least 2 objectives, got {s.shape[1]}; use ScalarRanker for one"
             )
         front = pareto_fronts(s)
+        if not self.crowding:
+            return np.lexsort((np.arange(s.shape[0]), front))
         crowd = crowding_distance(s, front, self.normalization)
         return np.lexsort((np.arange(s.shape[0]), -crowd, front))
 

@@ -70,7 +70,7 @@ def test_fronts_match_brute_force(seed, k):
 def test_order_matches_brute_force_with_ties_and_duplicates(seed, normalization):
     rng = np.random.default_rng(100 + seed)
     s = tied_scores(rng, 50, 2) if seed % 2 else rng.normal(size=(50, 2))
-    order = NSGA2Ranker(normalization=normalization).order(torch.from_numpy(s))
+    order = NSGA2Ranker(normalization=normalization, crowding=True).order(torch.from_numpy(s))
     assert order.tolist() == brute_order(s, per_front=normalization == "front")
 
 
@@ -82,7 +82,7 @@ def test_crowding_order_inside_one_front():
     assert (front == 0).all()
     crowd = crowding_distance(s, front, "population")
     assert np.isinf(crowd[[0, 5]]).all() and np.isfinite(crowd[[1, 2, 3, 4, 6]]).all()
-    order = NSGA2Ranker(normalization="population").order(torch.from_numpy(s)).tolist()
+    order = NSGA2Ranker(normalization="population", crowding=True).order(torch.from_numpy(s)).tolist()
     assert order[:2] == [0, 5]
     assert order[2] == 3  # the widest gap
     assert set(order[-3:]) == {1, 2, 6}
@@ -91,7 +91,7 @@ def test_crowding_order_inside_one_front():
 
 def test_utilities_are_a_linspace_best_highest():
     s = torch.tensor([[0.0, 0.0], [2.0, 2.0], [1.0, 1.0], [3.0, 0.5]])
-    u = NSGA2Ranker(normalization="population")(s)
+    u = NSGA2Ranker(normalization="population", crowding=True)(s)
     assert sorted(u.tolist()) == pytest.approx(np.linspace(-0.5, 0.5, 4).tolist())
     assert u[0] == pytest.approx(-0.5)  # dominated by everyone
     assert u[2] == pytest.approx(-1 / 6)  # the second front, after the two non-dominated points
@@ -99,7 +99,7 @@ def test_utilities_are_a_linspace_best_highest():
 
 def test_constant_objective_gives_no_nan():
     s = torch.stack([torch.arange(10.0), torch.full((10,), 3.0)], dim=1)
-    u = NSGA2Ranker(normalization="population")(s)
+    u = NSGA2Ranker(normalization="population", crowding=True)(s)
     assert torch.isfinite(u).all()
     assert int(u.argmax()) == 9
     crowd = crowding_distance(s.numpy(), pareto_fronts(s.numpy()), "population")
@@ -108,16 +108,29 @@ def test_constant_objective_gives_no_nan():
 
 def test_deterministic_on_duplicates():
     s = torch.tensor([[1.0, 1.0]] * 4 + [[0.0, 2.0]] * 2)
-    order = NSGA2Ranker(normalization="population").order(s).tolist()
-    assert order == NSGA2Ranker(normalization="population").order(s.clone()).tolist()
+    order = NSGA2Ranker(normalization="population", crowding=True).order(s).tolist()
+    assert order == NSGA2Ranker(normalization="population", crowding=True).order(s.clone()).tolist()
     assert order == brute_order(s.numpy())
 
 
 def test_one_objective_is_a_clear_error():
     with pytest.raises(ValueError, match="at least 2 objectives, got 1"):
-        NSGA2Ranker(normalization="population")(torch.randn(8, 1))
+        NSGA2Ranker(normalization="population", crowding=True)(torch.randn(8, 1))
 
 
 def test_unknown_normalization():
     with pytest.raises(ValueError, match="'global'"):
-        NSGA2Ranker(normalization="global")
+        NSGA2Ranker(normalization="global", crowding=True)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_without_crowding_each_front_is_in_index_order(seed):
+    s = tied_scores(np.random.default_rng(200 + seed), 60, 2)
+    order = NSGA2Ranker(normalization="population", crowding=False).order(torch.from_numpy(s)).tolist()
+    assert order == sorted(range(60), key=lambda i: (pareto_fronts(s)[i], i))
+    assert order != NSGA2Ranker(normalization="population", crowding=True).order(torch.from_numpy(s)).tolist()
+
+
+def test_crowding_must_be_a_boolean():
+    with pytest.raises(ValueError, match="crowding"):
+        NSGA2Ranker(normalization="population", crowding="no")
