@@ -1,9 +1,10 @@
 """The fall-back study's numbers, read from finished runs (``docs/studies/fall-back.md``).
 
-``python -m docs.studies.fall_back DIR [DIR ...] --out OUT`` writes ``OUT/fall_back.json`` and, for every
-run that fell back, ``OUT/fall_back_<run>.png``, and prints the tables. It reads what the point robot's runs
-record: the metrics rows (``escaped_frac``, ``outside_frac``, ``distance_mean``, the unicycle's saturation
-shares, ``identical_bc_share``, ``evolvability``, ``grad_norm``) and, where the run kept every generation's
+``python -m docs.studies.fall_back DIR [DIR ...] --out OUT`` writes ``OUT/fall_back.json``, every run's
+escaped fraction by generation (``OUT/escaped_curves.png``) and, for every run that fell back,
+``OUT/fall_back_<run>.png``, and prints the tables. It reads what the point robot's runs record: the
+metrics rows (``escaped_frac``, ``outside_frac``, ``distance_mean``, the unicycle's saturation shares,
+``identical_bc_share``, ``evolvability``, ``grad_norm``) and, where the run kept every generation's
 population (``output.population_every=1``), each offspring's final position, utility and noise. It is a
 study's code: it knows the trap, which the framework does not.
 """
@@ -20,8 +21,8 @@ import torch
 from omegaconf import OmegaConf
 
 from envs.point import PointState, PointWorld, TrapShape
-from qe.algorithm.rankers.nsga2 import pareto_fronts
-from qe.analysis.outcomes import MOSTLY, selection_of
+from qe.algorithm.rankers.nsga2 import NSGA2Ranker, crowding_distance, pareto_fronts
+from qe.analysis.outcomes import MOSTLY, selection_of, wilson
 from qe.analysis.render import centre_policy
 from qe.analysis.runs import Run, find_runs
 from qe.analysis.trust import build_trusted, plain
@@ -68,7 +69,6 @@ def world_of(run: Run, dynamics: str | None = None) -> PointWorld:
     runs made before the clamped robot had its own name)."""
     settings = {k: v for k, v in plain(OmegaConf.create(run.config).env.task.make_env).items() if k[0] != "_"}
     settings["dynamics"] = dynamics or settings["dynamics"]
-    settings.setdefault("diagnostics", False)  # runs made before the robot had the key; not needed here
     trap = settings.pop("trap", None)
     trap = TrapShape(**{k: v for k, v in trap.items() if not k.startswith("_")}) if trap else None
     return PointWorld(**settings, trap=trap)
@@ -93,7 +93,8 @@ def with_outside(run: Run) -> list[dict]:
 
 
 def measure_counts(runs: list[Run]) -> dict:
-    """Per measure: the runs ever out, ending out and falling back (ever out, not at the end)."""
+    """Per measure: the runs ever out, ending out (with its 95% Wilson interval) and falling back (ever
+    out, not at the end)."""
     out = {}
     for name, is_out in MEASURES.items():
         ever = ends = 0
@@ -101,8 +102,37 @@ def measure_counts(runs: list[Run]) -> dict:
             flags = [is_out(row, wall_x(run)) for row in run.rows]
             ever += any(flags)
             ends += flags[-1]
-        out[name] = {"runs": len(runs), "ever_out": ever, "ends_out": ends, "fell_back": ever - ends}
+        low, high = wilson(ends, len(runs))
+        out[name] = {"runs": len(runs), "ever_out": ever, "ends_out": ends, "ends_out_low": low,
+                     "ends_out_high": high, "fell_back": ever - ends}  # fmt: skip
     return out
+
+
+def stretches(flags: list[bool]) -> list[tuple[int, int]]:
+    """The (first, last + 1) generations of each stretch of consecutive generations flagged."""
+    out, start = [], None
+    for g, flag in enumerate([*flags, False]):
+        if flag and start is None:
+            start = g
+        elif not flag and start is not None:
+            out.append((start, g))
+            start = None
+    return out
+
+
+def escape_history(run: Run) -> dict:
+    """How a run's escapes (stretches mostly past the wall) went: how many, the first one's start, the
+    share of generations mostly out from then on, and whether the run ends out."""
+    flags = [row["escaped_frac"] >= MOSTLY for row in run.rows]
+    spans = stretches(flags)
+    first = spans[0][0] if spans else None
+    return {
+        "escapes": len(spans),
+        "first_out": first,
+        "out_share_after_first": float(np.mean(flags[first:])) if spans else 0.0,
+        "longest_escape": max((b - a for a, b in spans), default=0),
+        "ends_out": flags[-1],
+    }
 
 
 def dead_zone(run: Run, dynamics: str | None = None) -> dict:
@@ -162,6 +192,7 @@ def run_summary(run: Run) -> dict:
         "identical_first": first["identical_bc_share"], "identical_final": last["identical_bc_share"],
         "at_rest_first": first["at_rest_mean"], "at_rest_final": last["at_rest_mean"],
         "fitness_final": last["fitness_mean"], "evolvability_final": last["evolvability"],
+        **escape_history(run),
     }  # fmt: skip
 
 
@@ -220,6 +251,11 @@ def diagnose(run: Run, generations: list[int], noise) -> list[dict]:
             row[f"{name}_size"] = len(members)
             row[f"{name}_places"] = {p: float((where[members] == i).mean()) for i, p in enumerate(PLACES)}
         row["utility_share_escaped"] = float(positive[escaped].sum() / positive.sum())
+        trapped_top = top[~escaped[top]]
+        if isinstance(selection.ranker, NSGA2Ranker) and len(trapped_top):
+            crowd = crowding_distance(selection.scores(ev).numpy(), front, selection.ranker.normalization)
+            row["top_tenth_not_escaped_at_front_ends"] = float(np.isinf(crowd[trapped_top]).mean())
+            row["first_front_not_escaped"] = float((~escaped[front == 0]).mean())
         if escaped.any() and (~escaped).any():
             eps = noise.get(torch.as_tensor(arrays["noise_offset"]), arrays["center"].shape[0]).double()
             eps = eps * torch.as_tensor(arrays["noise_sign"]).double()[:, None]
@@ -255,6 +291,24 @@ def figure(run: Run, peak: int, fall: int, path: Path) -> None:
     plt.close(fig)
 
 
+def curves(methods: dict[str, list[Run]], path: Path) -> None:
+    """The escaped fraction of every run by generation, one panel per method (outside the U dotted)."""
+    fig, axes = plt.subplots(1, len(methods), figsize=(6 * len(methods), 3.6), squeeze=False, sharey=True)
+    for ax, (label, runs) in zip(axes[0], methods.items(), strict=True):
+        for i, run in enumerate(runs):
+            colour = plt.cm.tab10(i % 10)
+            ax.plot([row["escaped_frac"] for row in run.rows], color=colour, lw=1, label=f"seed {run.seed}")
+            ax.plot([row["outside_frac"] for row in run.rows], color=colour, lw=0.6, ls=":")
+        ax.axhline(MOSTLY, color="0.5", lw=0.5)
+        ax.set_title(f"{label}: past the wall (outside the U dotted)", fontsize=10)
+        ax.set_xlabel("generation")
+    axes[0][0].set_ylabel("share of offspring")
+    axes[0][-1].legend(fontsize=7, ncol=2, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
 def study(dirs: list[Path], out: Path, dynamics: str | None = None) -> dict:
     """Every table of the study from the runs under ``dirs``; figures into ``out``."""
     runs = find_runs(dirs)
@@ -267,6 +321,7 @@ def study(dirs: list[Path], out: Path, dynamics: str | None = None) -> dict:
     result = {"measures": {m: measure_counts(rs) for m, rs in methods.items()},
               "runs": [run_summary(r) for r in runs],
               "dead_zone": [dead_zone(r, dynamics) for r in runs], "fall_backs": []}  # fmt: skip
+    curves(methods, out / "escaped_curves.png")
     noise = None
     for run in runs:
         for peak, fall in fall_backs(run):
@@ -335,6 +390,7 @@ def diagnosis_line(g: dict) -> dict:
         for place in ("past the wall", "in the U", "short of the U", "behind the start"):
             line[f"{name.replace('_', ' ')}: {place}"] = g[f"{name}_places"][place]
     line["utility on escaped"] = g["utility_share_escaped"]
+    line["not escaped at front ends"] = g.get("top_tenth_not_escaped_at_front_ends", float("nan"))
     line["cos"] = g.get("cos_gradient_escape", float("nan"))
     return line
 

@@ -19,6 +19,12 @@ from omegaconf import OmegaConf
 from qe.run.outputs import METRICS, read_geometry, read_rows
 
 REFERENCE = re.compile(r"\$\{([\w.]+)\}")
+#: keys added to a part's config after runs were made without them: (the part's dotted key, its
+#: ``_target_``, the key, the value that gives what such a run did), filled into an older run's config
+ADDED = (
+    ("objective.ranker", "qe.algorithm.rankers.NSGA2Ranker", "crowding", True),
+    ("env.task.make_env", "envs.PointEnv", "diagnostics", True),
+)
 
 
 def plain_value(config: dict, key: str, depth: int = 0) -> Any:
@@ -89,6 +95,16 @@ class Run:
             return {k: data[k] for k in data.files}
 
 
+def with_added_keys(config: dict) -> dict:
+    """``config`` with every key of ``ADDED`` that its part lacks, so that a run made before the key
+    existed is rebuilt as it ran."""
+    for part_key, target, key, value in ADDED:
+        node = plain_value(config, part_key)
+        if isinstance(node, dict) and node.get("_target_") == target:
+            node.setdefault(key, value)
+    return config
+
+
 def natural(path: Path) -> list:
     """A sort key that puts ``2_es`` before ``10_es`` (a sweep's job numbers in order)."""
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", str(path))]
@@ -113,7 +129,7 @@ def find_runs(dirs: list[Path]) -> list[Run]:
                       file=sys.stderr)  # fmt: skip
             if rows:
                 raw = OmegaConf.to_container(OmegaConf.load(config), resolve=False)
-                runs.append(Run(path, raw, rows))
+                runs.append(Run(path, with_added_keys(raw), rows))
     return runs
 
 

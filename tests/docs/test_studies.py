@@ -5,6 +5,7 @@ import json
 import pytest
 
 from docs.studies import fall_back
+from qe.analysis.outcomes import wilson
 from qe.analysis.runs import Run, find_runs
 from tests.conftest import POINT_FAST, run_cli
 
@@ -46,8 +47,49 @@ def test_the_three_measures_count_runs_ever_and_finally_out(tmp_path, monkeypatc
         rows_run(tmp_path, [0.0, 0.1, 0.6], [1, 2, 3]),
     ]
     counts = fall_back.measure_counts(runs)
-    assert counts["past the wall"] == {"runs": 2, "ever_out": 2, "ends_out": 1, "fell_back": 1}
-    assert counts["mean distance"] == {"runs": 2, "ever_out": 1, "ends_out": 1, "fell_back": 0}
+    low, high = wilson(1, 2)
+    assert counts["past the wall"] == {"runs": 2, "ever_out": 2, "ends_out": 1, "ends_out_low": low,
+                                       "ends_out_high": high, "fell_back": 1}  # fmt: skip
+    assert counts["mean distance"]["ever_out"] == counts["mean distance"]["ends_out"] == 1
+
+
+@pytest.mark.parametrize(
+    "escaped, expected",
+    [
+        (
+            [0.0, 0.6, 0.9, 0.4, 0.2],
+            {
+                "escapes": 1,
+                "first_out": 1,
+                "out_share_after_first": 0.5,
+                "longest_escape": 2,
+                "ends_out": False,
+            },
+        ),  # fmt: skip
+        (
+            [0.6, 0.2, 0.7, 0.8, 0.1, 0.9],
+            {
+                "escapes": 3,
+                "first_out": 0,
+                "out_share_after_first": 4 / 6,
+                "longest_escape": 2,
+                "ends_out": True,
+            },
+        ),  # fmt: skip
+        (
+            [0.1, 0.2],
+            {
+                "escapes": 0,
+                "first_out": None,
+                "out_share_after_first": 0.0,
+                "longest_escape": 0,
+                "ends_out": False,
+            },
+        ),  # fmt: skip
+    ],
+)
+def test_an_escape_history_counts_the_stretches_mostly_out(tmp_path, escaped, expected):
+    assert fall_back.escape_history(rows_run(tmp_path, escaped)) == expected
 
 
 def test_the_diagnosis_reads_a_real_runs_populations(tiny_study, tmp_path):
@@ -58,6 +100,8 @@ def test_the_diagnosis_reads_a_real_runs_populations(tiny_study, tmp_path):
         assert r["top_tenth_size"] == 6 and r["first_front_size"] >= 1
         assert sum(r["top_tenth_places"].values()) == pytest.approx(1.0)
         assert 0.0 <= r["utility_share_escaped"] <= 1.0
+        # no robot of so short a run gets out: the top tenth is all trapped, the first front too
+        assert 0.0 <= r["top_tenth_not_escaped_at_front_ends"] <= 1.0 and r["first_front_not_escaped"] == 1.0
     zone = fall_back.dead_zone(run)
     assert zone["collapse_generation"] is None or zone["identical_bc_share_max"] >= fall_back.COLLAPSED
     assert 0.0 <= zone["at_rest_mean_final"] <= 1.0
@@ -66,3 +110,5 @@ def test_the_diagnosis_reads_a_real_runs_populations(tiny_study, tmp_path):
     fall_back.main([str(tiny_study), "--out", str(tmp_path / "out")])
     result = json.loads((tmp_path / "out" / "fall_back.json").read_text())
     assert result["measures"]["QE-ES"]["past the wall"]["runs"] == 1 and len(result["dead_zone"]) == 1
+    assert (tmp_path / "out" / "escaped_curves.png").stat().st_size > 0
+    assert result["runs"][0]["escapes"] >= 0 and 0.0 <= result["runs"][0]["out_share_after_first"] <= 1.0
