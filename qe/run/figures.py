@@ -14,23 +14,28 @@ from matplotlib.patches import Rectangle  # noqa: E402
 from .outputs import atomic_write  # noqa: E402
 
 
-def final_position_histogram(
-    bc: np.ndarray, path: str | Path, geometry: dict | None, title: str, bins: int = 60
-) -> Path:
-    """2-D histogram of final (x, y) positions (the paper's per-run figure); the task's ``geometry``
-    (``Task.geometry``: its boxes, a trap's walls) as grey boxes."""
-    walls = np.asarray(geometry["boxes"], dtype=float).reshape(-1, 4) if geometry else None
-    bc = np.asarray(bc, dtype=float)
-    finite = np.isfinite(bc).all(axis=1)
-    xy = bc[finite]
-    pts = [xy] + ([walls[:, [0, 2]], walls[:, [1, 3]]] if walls is not None else [])
-    allp = np.concatenate([p for p in pts if len(p)]) if any(len(p) for p in pts) else np.zeros((1, 2))
+def square_extent(xy: np.ndarray, walls: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(lower-left, upper-right) corners of a square view holding the points, the walls' boxes
+    (x0, x1, y0, y1 rows) and the start (0, 0), with a 5% margin."""
+    pts = [xy, np.zeros((1, 2))] + ([walls[:, [0, 2]], walls[:, [1, 3]]] if walls is not None else [])
+    allp = np.concatenate([p for p in pts if len(p)])
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     pad = 0.05 * max(float((hi - lo).max()), 1.0)
     lo, hi = lo - pad, hi + pad
     side = float((hi - lo).max())
     mid = (lo + hi) / 2
-    lo, hi = mid - side / 2, mid + side / 2
+    return mid - side / 2, mid + side / 2
+
+
+def final_position_histogram(
+    bc: np.ndarray, path: str | Path, geometry: dict | None, title: str, bins: int = 60
+) -> Path:
+    """2-D histogram of final (x, y) positions (the paper's per-run figure); the task's ``geometry``
+    (``Task.geometry``: its boxes, a trap's walls) as grey boxes, and the start, always in view."""
+    walls = np.asarray(geometry["boxes"], dtype=float).reshape(-1, 4) if geometry else None
+    bc = np.asarray(bc, dtype=float)
+    xy = bc[np.isfinite(bc).all(axis=1)]
+    lo, hi = square_extent(xy, walls)
     fig, ax = plt.subplots(figsize=(5.5, 5))
     h = ax.hist2d(
         xy[:, 0], xy[:, 1], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]], cmap="viridis", cmin=1
