@@ -42,8 +42,8 @@ def final_position_histogram(
     )
     fig.colorbar(h[3], ax=ax, label="offspring")
     if walls is not None:
-        for x0, x1, y0, y1 in walls:
-            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.35", alpha=0.6, zorder=0.5))  # under the cells
+        for x0, x1, y0, y1 in walls:  # under the cells, so that robots pinned at a wall show
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.35", alpha=0.6, zorder=0.5))
     ax.plot([0], [0], marker="+", color="red", markersize=10, zorder=4, label="start")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
