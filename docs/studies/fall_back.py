@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -309,9 +310,19 @@ def curves(methods: dict[str, list[Run]], path: Path) -> None:
     plt.close(fig)
 
 
+class NoRuns(ValueError):
+    """No run directory under the directories given."""
+
+    def __init__(self, dirs: list[Path]) -> None:
+        names = ", ".join(map(str, dirs))
+        super().__init__(f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {names}")
+
+
 def study(dirs: list[Path], out: Path, dynamics: str | None = None) -> dict:
     """Every table of the study from the runs under ``dirs``; figures into ``out``."""
     runs = find_runs(dirs)
+    if not runs:
+        raise NoRuns(dirs)
     for run in runs:
         run.rows = with_outside(run)
     out.mkdir(parents=True, exist_ok=True)
@@ -341,7 +352,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--dynamics", help="the runs' robot, where their config predates its name")
     args = parser.parse_args(argv)
-    result = study(args.dirs, args.out, args.dynamics)
+    try:
+        result = study(args.dirs, args.out, args.dynamics)
+    except NoRuns as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
     print(
         markdown(
             [{"method": m, "measure": k, **v} for m, ms in result["measures"].items() for k, v in ms.items()]

@@ -175,14 +175,16 @@ def against(
     return summary, sections
 
 
+class NoRuns(ValueError):
+    """No run directory under the directories given."""
+
+
 def report(dirs: list[Path], out_dir: Path, by: str | None = None, trusted: tuple[str, ...] = ()) -> dict:
     """Write every figure and summary.md for the runs under ``dirs``; returns the summary per task.
     ``trusted``: ``_target_``s of the user's own that the runs' objectives and rankers may name."""
     runs = find_runs(dirs)
     if not runs:
-        raise SystemExit(
-            f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {[str(d) for d in dirs]}"
-        )
+        raise NoRuns(f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {', '.join(map(str, dirs))}")
     out_dir.mkdir(parents=True, exist_ok=True)
     color = colors(runs)
     summary, sections = {}, ["# Summary", "", f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}.", ""]
@@ -221,7 +223,7 @@ def main(argv: list[str] | None = None) -> None:
     out = args.out or args.dirs[0] / "report"
     try:
         report(args.dirs, out, args.by, tuple(args.trust))
-    except UntrustedConfig as err:
+    except (UntrustedConfig, NoRuns) as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     print(f"wrote {out / 'summary.md'}")

@@ -6,6 +6,7 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
+from qe.analysis.report import main as report_main
 from tests.conftest import COLORS, POINT_FAST, sweep_and_report
 
 SEEDS = (0, 1, 2)
@@ -71,3 +72,12 @@ def test_summary_numbers_equal_those_recomputed_from_metrics(sweep):
         assert outcome["runs_ever"] == sum(any(r["escaped_frac"] > 0 for r in rows) for rows in runs)
         line = f"| {row['method']} | {len(SEEDS)} | 4 | {final.mean():.3f} ± {final.std():.3f} | "
         assert line in text
+
+
+def test_a_directory_without_runs_is_refused_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        report_main([str(tmp_path)])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: no runs") and str(tmp_path) in err[0]
+    assert not (tmp_path / "report").exists()  # nothing written

@@ -112,3 +112,11 @@ def test_the_diagnosis_reads_a_real_runs_populations(tiny_study, tmp_path):
     assert result["measures"]["QE-ES"]["past the wall"]["runs"] == 1 and len(result["dead_zone"]) == 1
     assert (tmp_path / "out" / "escaped_curves.png").stat().st_size > 0
     assert result["runs"][0]["escapes"] >= 0 and 0.0 <= result["runs"][0]["out_share_after_first"] <= 1.0
+
+
+def test_the_study_refuses_a_directory_without_runs_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        fall_back.main([str(tmp_path), "--out", str(tmp_path / "out")])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: no runs") and not (tmp_path / "out").exists()
