@@ -293,18 +293,25 @@ def figure(run: Run, peak: int, fall: int, path: Path) -> None:
 
 
 def curves(methods: dict[str, list[Run]], path: Path) -> None:
-    """The escaped fraction of every run by generation, one panel per method (outside the U dotted)."""
-    fig, axes = plt.subplots(1, len(methods), figsize=(6 * len(methods), 3.6), squeeze=False, sharey=True)
-    for ax, (label, runs) in zip(axes[0], methods.items(), strict=True):
-        for i, run in enumerate(runs):
-            colour = plt.cm.tab10(i % 10)
-            ax.plot([row["escaped_frac"] for row in run.rows], color=colour, lw=1, label=f"seed {run.seed}")
-            ax.plot([row["outside_frac"] for row in run.rows], color=colour, lw=0.6, ls=":")
-        ax.axhline(MOSTLY, color="0.5", lw=0.5)
-        ax.set_title(f"{label}: past the wall (outside the U dotted)", fontsize=10)
+    """The escaped fraction of every run by generation (outside the U dotted): a column per method, a row
+    per seed."""
+    rows = max(len(runs) for runs in methods.values())
+    fig, axes = plt.subplots(rows, len(methods), figsize=(6 * len(methods), 1.1 * rows + 0.8),
+                             squeeze=False, sharex=True, sharey=True)  # fmt: skip
+    for col, (label, runs) in enumerate(methods.items()):
+        axes[0][col].set_title(f"{label}: past the wall (outside the U dotted)", fontsize=10)
+        for row, ax in enumerate(axes[:, col]):
+            if row >= len(runs):
+                ax.axis("off")
+                continue
+            run = runs[row]
+            ax.plot([r["escaped_frac"] for r in run.rows], color="C0", lw=0.8)
+            ax.plot([r["outside_frac"] for r in run.rows], color="C1", lw=0.6, ls=":")
+            ax.axhline(MOSTLY, color="0.6", lw=0.5)
+            ax.set_ylim(-0.05, 1.05)
+            ax.text(0.005, 0.8, f"seed {run.seed}", transform=ax.transAxes, fontsize=8)
+    for ax in axes[-1]:
         ax.set_xlabel("generation")
-    axes[0][0].set_ylabel("share of offspring")
-    axes[0][-1].legend(fontsize=7, ncol=2, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
