@@ -227,6 +227,58 @@ def fall_backs(run: Run) -> list[tuple[int, int]]:
     return out
 
 
+def returns(run: Run) -> list[tuple[int, int]]:
+    """(peak, first generation below half) of every stretch mostly past the wall that ended before the
+    run did: each time a population mostly out went back, whether or not it got out again."""
+    escaped = np.array([row["escaped_frac"] for row in run.rows])
+    return [
+        (a + int(np.argmax(escaped[a:b])), b)
+        for a, b in stretches(list(escaped >= MOSTLY))
+        if b < len(escaped)
+    ]
+
+
+def returns_summary(run: Run, noise) -> list[dict]:
+    """``fall_back_summary`` of every return of the run (``returns``), from one pass over its snapshots."""
+    spans = returns(run)
+    wanted = sorted({g for peak, fall in spans for g in range(max(0, peak - WINDOW), fall)})
+    by_generation = {row["generation"]: row for row in diagnose(run, wanted, noise)}
+    return [
+        fall_back_summary(
+            {
+                "run": run.path.name,
+                "peak": peak,
+                "fall": fall,
+                "generations": [
+                    by_generation[g] for g in range(max(0, peak - WINDOW), fall) if g in by_generation
+                ],
+            }
+        )  # fmt: skip
+        for peak, fall in spans
+    ]
+
+
+def returns_table(lines: list[dict]) -> dict:
+    """Over returns: how many, and in how many of those with mixed generations in their fall the
+    not-escaped were over-represented in the top tenth, the utilities weighed the escaped below their
+    share, and the step pointed away from the escape."""
+    fell = [x for x in lines if x["fall: generations"] > 0]
+    count = lambda test: sum(1 for x in fell if test(x))  # noqa: E731
+    return {
+        "returns": len(lines),
+        "with mixed fall generations": len(fell),
+        "not escaped over-represented at the top": count(
+            lambda x: x["fall: not escaped, top tenth"] > x["fall: not escaped, population"]
+        ),
+        "utility on escaped below their share": count(
+            lambda x: x["fall: utility on escaped − their share"] < 0
+        ),
+        "step away from the escape (cos < 0)": count(lambda x: x["fall: cos"] < 0),
+        "median fall cos": float(np.median([x["fall: cos"] for x in fell])) if fell else float("nan"),
+        "median rise cos": float(np.nanmedian([x["rise: cos"] for x in fell])) if fell else float("nan"),
+    }
+
+
 def noise_of(run: Run):
     """The run's noise table, rebuilt from its config (the project's own class only)."""
     return build_trusted(OmegaConf.create(run.config).noise, "noise")
@@ -325,8 +377,9 @@ class NoRuns(ValueError):
         super().__init__(f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {names}")
 
 
-def study(dirs: list[Path], out: Path, dynamics: str | None = None) -> dict:
-    """Every table of the study from the runs under ``dirs``; figures into ``out``."""
+def study(dirs: list[Path], out: Path, dynamics: str | None = None, returns_everywhere: bool = False) -> dict:
+    """Every table of the study from the runs under ``dirs``; figures into ``out``. With
+    ``returns_everywhere``, every return of every run is diagnosed too (``returns``), not only the last."""
     runs = find_runs(dirs)
     if not runs:
         raise NoRuns(dirs)
@@ -349,6 +402,9 @@ def study(dirs: list[Path], out: Path, dynamics: str | None = None) -> dict:
             figure(run, peak, fall, out / f"fall_back_{run.path.name}_g{peak}.png")
             result["fall_backs"].append({"run": run.path.name, "method": run.label, "seed": run.seed,
                                          "peak": peak, "fall": fall, "generations": rows})  # fmt: skip
+    if returns_everywhere:
+        lines = [line for run in runs for line in returns_summary(run, noise or noise_of(run))]
+        result["returns"] = {"lines": lines, "table": returns_table(lines)}
     (out / "fall_back.json").write_text(json.dumps(result, indent=1))
     return result
 
@@ -358,9 +414,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("dirs", nargs="+", type=Path)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--dynamics", help="the runs' robot, where their config predates its name")
+    parser.add_argument("--returns", action="store_true", help="diagnose every return, not only fall-backs")
     args = parser.parse_args(argv)
     try:
-        result = study(args.dirs, args.out, args.dynamics)
+        result = study(args.dirs, args.out, args.dynamics, args.returns)
     except NoRuns as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
@@ -376,6 +433,8 @@ def main(argv: list[str] | None = None) -> None:
         print(markdown(collapsed))
     if result["fall_backs"]:
         print(markdown([fall_back_summary(fb) for fb in result["fall_backs"]]))
+    if "returns" in result:
+        print(markdown([{"measure": k, "value": v} for k, v in result["returns"]["table"].items()]))
     for fb in result["fall_backs"]:
         print(f"\n{fb['run']}: peak {fb['peak']}, below half at {fb['fall']}")
         print(markdown([diagnosis_line(g) for g in fb["generations"]]))

@@ -120,3 +120,24 @@ def test_the_study_refuses_a_directory_without_runs_in_one_line(tmp_path, capsys
     assert stop.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: no runs") and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "escaped, expected",
+    [
+        ([0.0, 0.6, 0.9, 0.4, 0.7, 0.2], [(2, 3), (4, 5)]),  # every stretch mostly out that ended
+        ([0.0, 0.6, 0.3, 0.7, 0.8], [(1, 2)]),  # the last stretch runs to the end: no return
+        ([0.1, 0.2], []),
+    ],
+)
+def test_a_return_is_every_stretch_mostly_out_that_ended(tmp_path, escaped, expected):
+    assert fall_back.returns(rows_run(tmp_path, escaped)) == expected
+
+
+def test_every_return_of_a_real_run_is_diagnosed_in_one_pass(tiny_study):
+    [run] = find_runs([tiny_study])
+    run.rows = [dict(row, escaped_frac=e) for row, e in zip(run.rows, [0.0, 0.7, 0.1, 0.0], strict=True)]
+    lines = fall_back.returns_summary(run, fall_back.noise_of(run))
+    assert [(x["peak"], x["fall"]) for x in lines] == [(1, 2)]
+    table = fall_back.returns_table(lines)
+    assert table["returns"] == 1 and table["with mixed fall generations"] == 0  # no robot there got out
