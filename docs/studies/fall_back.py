@@ -25,7 +25,7 @@ from envs.point import PointState, PointWorld, TrapShape
 from qe.algorithm.rankers.nsga2 import NSGA2Ranker, crowding_distance, pareto_fronts
 from qe.analysis.outcomes import MOSTLY, selection_of, wilson
 from qe.analysis.render import centre_policy
-from qe.analysis.runs import Run, find_runs
+from qe.analysis.runs import NoRuns, Run, find_runs
 from qe.analysis.trust import build_trusted, plain
 from qe.evaluation.records import Evaluation
 
@@ -367,14 +367,6 @@ def curves(methods: dict[str, list[Run]], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
-
-
-class NoRuns(ValueError):
-    """No run directory under the directories given."""
-
-    def __init__(self, dirs: list[Path]) -> None:
-        names = ", ".join(map(str, dirs))
-        super().__init__(f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {names}")
 
 
 def study(dirs: list[Path], out: Path, dynamics: str | None = None, returns_everywhere: bool = False) -> dict:

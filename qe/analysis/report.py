@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 from qe.run.figures import final_position_histogram  # noqa: E402
 
 from .outcomes import MOSTLY, outcome_figure, outcome_rows, outcome_table  # noqa: E402
-from .runs import Run, find_runs, in_order  # noqa: E402
+from .runs import NoRuns, Run, find_runs, in_order  # noqa: E402
 from .trust import UntrustedConfig  # noqa: E402
 
 
@@ -175,16 +175,12 @@ def against(
     return summary, sections
 
 
-class NoRuns(ValueError):
-    """No run directory under the directories given."""
-
-
 def report(dirs: list[Path], out_dir: Path, by: str | None = None, trusted: tuple[str, ...] = ()) -> dict:
     """Write every figure and summary.md for the runs under ``dirs``; returns the summary per task.
     ``trusted``: ``_target_``s of the user's own that the runs' objectives and rankers may name."""
     runs = find_runs(dirs)
     if not runs:
-        raise NoRuns(f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {', '.join(map(str, dirs))}")
+        raise NoRuns(dirs)
     out_dir.mkdir(parents=True, exist_ok=True)
     color = colors(runs)
     summary, sections = {}, ["# Summary", "", f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}.", ""]

@@ -105,6 +105,14 @@ def with_added_keys(config: dict) -> dict:
     return config
 
 
+class NoRuns(ValueError):
+    """No run directory under the directories given."""
+
+    def __init__(self, dirs: list[Path]) -> None:
+        names = ", ".join(map(str, dirs))
+        super().__init__(f"no runs (a metrics.jsonl beside .hydra/config.yaml) under {names}")
+
+
 def natural(path: Path) -> list:
     """A sort key that puts ``2_es`` before ``10_es`` (a sweep's job numbers in order)."""
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", str(path))]
