@@ -85,9 +85,7 @@ def with_outside(run: Run) -> list[dict]:
     ``outside`` (so that runs made before its definition changed are measured as the new ones)."""
     world, rows = world_of(run), [dict(row) for row in run.rows]
     for g, arrays in run.populations():
-        state = PointState.initial(
-            world.directions(torch.zeros(len(arrays["bc"]), dtype=torch.int64)), world.counters
-        )
+        state = at_start(world, len(arrays["bc"]))
         state.pos = torch.as_tensor(arrays["bc"]).float()
         rows[g]["outside_frac"] = float(world.outside(state).double().mean())
     return rows
@@ -205,28 +203,6 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join([*lines, *("| " + " | ".join(cell(r[k]) for k in keys) + " |" for r in rows)])
 
 
-def fall_backs(run: Run) -> list[tuple[int, int]]:
-    """(peak, fall) generations of each fall-back under "past the wall": the largest escaped fraction of a
-    stretch mostly out, and the first generation after it not mostly out, where the run ends not mostly
-    out."""
-    escaped = np.array([row["escaped_frac"] for row in run.rows])
-    if escaped[-1] >= MOSTLY or not (escaped >= MOSTLY).any():
-        return []
-    out, g = [], 0
-    while g < len(escaped):
-        if escaped[g] < MOSTLY:
-            g += 1
-            continue
-        end = g
-        while end < len(escaped) and escaped[end] >= MOSTLY:
-            end += 1
-        peak = g + int(np.argmax(escaped[g:end]))
-        if end == len(escaped) or not (escaped[end:] >= MOSTLY).any():
-            out.append((peak, end))
-        g = end
-    return out
-
-
 def returns(run: Run) -> list[tuple[int, int]]:
     """(peak, first generation below half) of every stretch mostly past the wall that ended before the
     run did: each time a population mostly out went back, whether or not it got out again."""
@@ -236,6 +212,12 @@ def returns(run: Run) -> list[tuple[int, int]]:
         for a, b in stretches(list(escaped >= MOSTLY))
         if b < len(escaped)
     ]
+
+
+def fall_backs(run: Run) -> list[tuple[int, int]]:
+    """(peak, fall) of the run's fall-back under "past the wall": its last return (``returns``), where the
+    run ends not mostly out."""
+    return returns(run)[-1:] if run.rows[-1]["escaped_frac"] < MOSTLY else []
 
 
 def returns_summary(run: Run, noise) -> list[dict]:
@@ -253,7 +235,7 @@ def returns_summary(run: Run, noise) -> list[dict]:
                     by_generation[g] for g in range(max(0, peak - WINDOW), fall) if g in by_generation
                 ],
             }
-        )  # fmt: skip
+        )
         for peak, fall in spans
     ]
 

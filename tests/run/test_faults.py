@@ -135,7 +135,8 @@ def test_a_disk_that_fills_keeps_the_last_checkpoint_and_the_run_resumes(mounted
         line
     )
     done = RunOutputs(run_dir).load_checkpoint()["generation"]
-    assert 1 <= done < 12 and f"holds {done} completed generations; continue with: python train.py" in line
+    assert 1 <= done < 12, done
+    assert f"holds {done} completed generations; continue with: python train.py" in line
     assert not list(run_dir.rglob("*.tmp"))  # no temporary file left behind
     subprocess.run(["mount", "-o", "remount,size=20m", str(disk)], check=True)
     command = shlex.split(line.split("continue with: ")[1])
