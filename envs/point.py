@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
@@ -62,6 +63,7 @@ UNICYCLES = ("unicycle", "clamped_unicycle", "reversing_unicycle")
 #: ``FLAT``), the steering saturated (likewise), and the robot at rest (hard limits: at zero speed; tanh:
 #: below 1% of the top speed).
 SATURATION = ("throttle_saturated", "steer_saturated", "at_rest")
+F32 = np.float32  # the state's and the results' dtype
 FLAT = 0.99  # |tanh| beyond this: a change of the policy's output moves the action less than 2% as much
 
 
@@ -125,7 +127,8 @@ def episode_direction(seed: int) -> int:
 class PointState:
     """K robots: position, the part of the last move walls stopped, heading, speed, last move, steps, the
     episode's direction (a unit vector), and, where the world keeps them, how many steps so far had a
-    saturated control (``flat``: the ``SATURATION`` counts; no columns otherwise)."""
+    saturated control (``flat``: the ``SATURATION`` counts; no columns otherwise). CPU tensors, which
+    ``PointWorld.advance`` steps in place through their numpy views."""
 
     pos: Tensor
     blocked: Tensor
@@ -139,23 +142,40 @@ class PointState:
     @classmethod
     def initial(cls, direction: Tensor, counters: int = 0) -> PointState:
         n = direction.shape[0]
-        zero = torch.zeros(n)
         return cls(
-            torch.zeros(n, 2), torch.zeros(n, 2), zero, zero, torch.zeros(n, 2), zero.long(), direction,
-            torch.zeros(n, counters),
+            torch.zeros(n, 2), torch.zeros(n, 2), torch.zeros(n), torch.zeros(n), torch.zeros(n, 2),
+            torch.zeros(n, dtype=torch.int64), direction.clone(), torch.zeros(n, counters),
         )  # fmt: skip
 
-    def where(self, mask: Tensor, other: PointState) -> PointState:
-        """``other`` where ``mask`` (K,), this state elsewhere."""
-        pick = {}
+    def __setattr__(self, name: str, value) -> None:
+        super().__setattr__(name, value)
+        super().__setattr__("_arrays", None)  # (set by __init__ too) a field replaced: views made again
+
+    @property
+    def arrays(self) -> SimpleNamespace:
+        """Every field's numpy view (made once, as long as no field is replaced)."""
+        if self._arrays is None:
+            views = SimpleNamespace(**{f.name: getattr(self, f.name).numpy() for f in fields(self)})
+            super().__setattr__("_arrays", views)
+        return self._arrays
+
+    def clone(self) -> PointState:
+        return PointState(**{f.name: getattr(self, f.name).clone() for f in fields(self)})
+
+    def restart(self, rows: np.ndarray, direction: Tensor) -> None:
+        """Put the robots ``rows`` back at the start, at rest facing +x, their episodes' ``direction``."""
         for f in fields(self):
-            a, b = getattr(self, f.name), getattr(other, f.name)
-            pick[f.name] = torch.where(mask.reshape(-1, *[1] * (a.dim() - 1)), b, a)
-        return PointState(**pick)
+            view = getattr(self.arrays, f.name)
+            view[rows] = direction.numpy() if f.name == "direction" else 0
 
 
 class PointWorld:
-    """Batched kinematics of K point robots: drive, collide with walls, observe, score."""
+    """Batched kinematics of K point robots: drive, collide with walls, observe, score.
+
+    The math is numpy on the state's own memory (a few dozen ufuncs on K robots a step cost less than
+    torch's per-op dispatch), in float32 as the state is, each operation as torch computed it; the
+    transcendentals (tanh, cos, sin, norms) stay torch's kernels, so a step gives the bits it always gave.
+    """
 
     def __init__(
         self,
@@ -192,6 +212,11 @@ class PointWorld:
         self.counters = len(SATURATION) if diagnostics and dynamics in UNICYCLES else 0
         self.walls = self.trap.boxes() if self.trap is not None else torch.zeros(0, 4)
         self.geometry = {"boxes": self.walls.tolist()} if self.trap is not None else None
+        walls = self.walls.numpy()
+        # per axis: the walls' faces along it (lo, hi) and across it (lo, hi), as (n_walls, 1) columns
+        self._faces = [
+            tuple(walls[:, j, None] for j in (2 * a, 2 * a + 1, 2 - 2 * a, 3 - 2 * a)) for a in (0, 1)
+        ]
         self.obs_dim = (5 if dynamics in UNICYCLES else 3) + (2 if directional else 0)
         self.act_dim = 2
 
@@ -206,134 +231,184 @@ class PointWorld:
         return DIRECTIONS[[episode_direction(s) for s in seeds.tolist()]]
 
     def step(self, s: PointState, action: Tensor) -> PointState:
-        """One step of every robot (robots past ``max_steps`` stay as they are)."""
-        flat = s.flat
-        if self.dynamics == "unicycle":
-            a = torch.tanh(action)
-            speed = s.speed + self.accel * (a[:, 0] - s.speed / self.speed)
-            heading = s.heading + self.turn_rate * a[:, 1]
-            delta = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], dim=1)
-            if self.counters:
-                saturated = a.abs() > FLAT
-                at_rest = speed.abs() < 0.01 * self.speed
-                flat = flat + torch.stack([saturated[:, 0], saturated[:, 1], at_rest], dim=1)
-        elif self.dynamics in UNICYCLES:  # clamped (no reverse) or reversing: hard limits
-            a = action.clamp(-1.0, 1.0)
-            free = s.speed + self.accel * a[:, 0]
-            speed = free.clamp(-self.speed if self.dynamics == "reversing_unicycle" else 0.0, self.speed)
-            heading = s.heading + self.turn_rate * a[:, 1]
-            delta = speed[:, None] * torch.stack([torch.cos(heading), torch.sin(heading)], dim=1)
-            if self.counters:
-                saturated = action.abs() >= 1.0
-                throttle = saturated[:, 0] | (free != speed)
-                flat = flat + torch.stack([throttle, saturated[:, 1], speed == 0], dim=1)
-        else:
-            speed, heading = s.speed, s.heading
-            norm = torch.linalg.vector_norm(action, dim=1, keepdim=True)
-            delta = self.speed * action / torch.clamp(norm, min=1.0)
-        pos, blocked = self.collide(s.pos, delta)
-        new = PointState(pos, blocked, heading, speed, pos - s.pos, s.t + 1, s.direction, flat)
-        return s.where(s.t < self.max_steps, new)
+        """The state one step on (``s`` itself unchanged)."""
+        new = s.clone()
+        self.advance(new, action)
+        return new
 
-    def collide(self, pos: Tensor, delta: Tensor) -> tuple[Tensor, Tensor]:
+    def advance(self, s: PointState, action: Tensor) -> None:
+        """One step of every robot of ``s``, in place (robots past ``max_steps`` stay as they are)."""
+        v = s.arrays
+        pos, blocked, heading, speed, moved, t, flat = (
+            v.pos,
+            v.blocked,
+            v.heading,
+            v.speed,
+            v.moved,
+            v.t,
+            v.flat,
+        )
+        act = action.detach().numpy().astype(F32, copy=False)
+        alive = t < self.max_steps
+        if self.dynamics == "velocity":
+            norm = torch.linalg.vector_norm(torch.from_numpy(act), dim=1, keepdim=True).numpy()
+            delta = F32(self.speed) * act / np.maximum(norm, F32(1.0))
+        else:
+            if self.dynamics == "unicycle":
+                a = torch.tanh(torch.from_numpy(act)).numpy()
+                new_speed = speed + F32(self.accel) * (a[:, 0] - speed / F32(self.speed))
+            else:  # clamped (no reverse) or reversing: hard limits
+                a = np.clip(act, F32(-1.0), F32(1.0))
+                free = speed + F32(self.accel) * a[:, 0]
+                low = -self.speed if self.dynamics == "reversing_unicycle" else 0.0
+                new_speed = np.clip(free, F32(low), F32(self.speed))
+            new_heading = heading + F32(self.turn_rate) * a[:, 1]
+            cos, sin = (f(torch.from_numpy(new_heading)).numpy() for f in (torch.cos, torch.sin))
+            delta = np.stack([new_speed * cos, new_speed * sin], axis=1)
+            if self.counters:
+                if self.dynamics == "unicycle":
+                    saturated = np.abs(a) > F32(FLAT)
+                    counts = (saturated[:, 0], saturated[:, 1], np.abs(new_speed) < F32(0.01 * self.speed))
+                else:
+                    saturated = np.abs(act) >= F32(1.0)
+                    counts = (saturated[:, 0] | (free != new_speed), saturated[:, 1], new_speed == 0)
+                np.add(flat, np.stack(counts, axis=1), out=flat, where=alive[:, None])
+            np.copyto(heading, new_heading, where=alive)
+            np.copyto(speed, new_speed, where=alive)
+        new_pos, new_blocked = self.collide(pos, delta)
+        np.copyto(moved, new_pos - pos, where=alive[:, None])
+        np.copyto(pos, new_pos, where=alive[:, None])
+        np.copyto(blocked, new_blocked, where=alive[:, None])
+        np.add(t, alive, out=t)
+
+    def collide(self, pos: np.ndarray, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Axis by axis: move, and stop at the first face of any wall entered (so robots slide along walls).
 
         Returns the new positions and the part of the move the walls stopped (zero without contact).
         """
         if not len(self.walls):
-            return pos + delta, torch.zeros_like(pos)
-        new = pos.clone()
-        for axis in (0, 1):
-            lo, hi = self.walls[:, 2 * axis], self.walls[:, 2 * axis + 1]
-            o_lo, o_hi = self.walls[:, 2 - 2 * axis], self.walls[:, 3 - 2 * axis]
-            moved, other = new[:, axis, None] + delta[:, axis, None], new[:, 1 - axis, None]
+            return pos + delta, np.zeros_like(pos)
+        new = pos.copy()
+        for axis, (lo, hi, o_lo, o_hi) in enumerate(self._faces):  # (n_walls, K) tests: reduced over walls
+            moved, other = new[:, axis] + delta[:, axis], new[:, 1 - axis]
             inside = (moved > lo) & (moved < hi) & (other > o_lo) & (other < o_hi)
-            forward_face = torch.where(inside, lo, math.inf).amin(dim=1)
-            backward_face = torch.where(inside, hi, -math.inf).amax(dim=1)
-            face = torch.where(delta[:, axis] > 0, forward_face, backward_face)
-            new[:, axis] = torch.where(inside.any(dim=1), face, moved[:, 0])
+            if not inside.any():
+                new[:, axis] = moved
+                continue
+            forward_face = np.where(inside, lo, F32(np.inf)).min(axis=0)
+            backward_face = np.where(inside, hi, F32(-np.inf)).max(axis=0)
+            face = np.where(delta[:, axis] > 0, forward_face, backward_face)
+            new[:, axis] = np.where(inside.any(axis=0), face, moved)
         return new, pos + delta - new
 
-    def reported(self, s: PointState) -> Tensor:
+    def reported(self, s: PointState) -> np.ndarray:
         """The position the robot reports: pressed ``compliance`` × ``blocked`` into a wall it pushes."""
-        return s.pos + self.compliance * s.blocked
+        return s.arrays.pos + F32(self.compliance) * s.arrays.blocked
 
-    def observation(self, s: PointState) -> Tensor:
-        """What the policy sees: the unicycle's heading, motion and speed, or the reported position and time;
-        and the target direction on a directional task."""
+    def observation(self, s: PointState, out: np.ndarray | None = None) -> np.ndarray:
+        """What the policy sees (written into ``out`` if given): the unicycle's heading, motion and speed,
+        or the reported position and time; and the target direction on a directional task."""
+        out = np.empty((len(s.t), self.obs_dim), F32) if out is None else out
         if self.dynamics in UNICYCLES:
-            cos, sin = torch.cos(s.heading), torch.sin(s.heading)
-            forward = (s.moved[:, 0] * cos + s.moved[:, 1] * sin) / self.speed
-            sideways = (s.moved[:, 1] * cos - s.moved[:, 0] * sin) / self.speed
-            parts = [torch.stack([-sin, cos, forward, sideways, s.speed / self.speed], dim=1)]
+            cos, sin = (f(s.heading).numpy() for f in (torch.cos, torch.sin))
+            v, top = s.arrays, F32(self.speed)
+            m0, m1 = v.moved[:, 0], v.moved[:, 1]
+            np.negative(sin, out=out[:, 0])
+            out[:, 1] = cos
+            np.divide(m0 * cos + m1 * sin, top, out=out[:, 2])
+            np.divide(m1 * cos - m0 * sin, top, out=out[:, 3])
+            np.divide(v.speed, top, out=out[:, 4])
+            used = 5
         else:
-            parts = [self.reported(s), (s.t.float() / self.max_steps)[:, None]]
+            out[:, :2] = self.reported(s)
+            np.divide(s.arrays.t.astype(F32), F32(self.max_steps), out=out[:, 2])
+            used = 3
         if self.directional:
-            parts.append(s.direction)
-        return torch.cat(parts, dim=1)
+            out[:, used:] = s.arrays.direction
+        return out
 
-    def fitness(self, s: PointState) -> Tensor:
-        return (self.reported(s) * s.direction).sum(dim=1)
+    def fitness(self, s: PointState, reported: np.ndarray | None = None) -> np.ndarray:
+        """The reported position along the episode's direction (``reported``: that position, if known)."""
+        r, d = self.reported(s) if reported is None else reported, s.arrays.direction
+        return r[:, 0] * d[:, 0] + r[:, 1] * d[:, 1]
 
-    def escaped(self, s: PointState) -> Tensor:
-        return self.reported(s)[:, 0] > self.trap.escape_x
+    def escaped(self, reported: np.ndarray) -> np.ndarray:
+        """Past the front wall's far face."""
+        return reported[:, 0] > F32(self.trap.escape_x)
 
-    def outside(self, s: PointState) -> Tensor:
+    def outside(self, reported: np.ndarray) -> np.ndarray:
         """Away from the trap: not within the U's outline (walls included, so neither inside it nor
         pinned at one of its walls from within) and farther from the start than the trap's mouth (so a
         robot that never got going is not counted)."""
-        pos, trap = self.reported(s), self.trap
-        t = trap.thickness / 2
-        x, y = pos[:, 0], pos[:, 1].abs()
-        within = (x >= trap.opening_x) & (x <= trap.front_x + t) & (y <= trap.half_width + t)
-        return ~within & (torch.linalg.vector_norm(pos, dim=1) > trap.opening_x)
+        trap, t = self.trap, self.trap.thickness / 2
+        x, y = reported[:, 0], np.abs(reported[:, 1])
+        within = (x >= F32(trap.opening_x)) & (x <= F32(trap.front_x + t)) & (y <= F32(trap.half_width + t))
+        return ~within & (distance(reported) > F32(trap.opening_x))
 
-    def diagnostic_keys(self) -> tuple[str, ...]:
-        """What ``results`` adds with ``diagnostics``: the distance from the start, ``outside`` with a
-        trap, and a unicycle's ``SATURATION`` shares so far."""
-        if not self.diagnostics:
-            return ()
-        return ("distance", *(("outside",) if self.trap is not None else ()), *SATURATION[: self.counters])
+    def result_keys(self) -> dict[str, tuple[tuple[int, ...], type]]:
+        """What every step reports, each key's per-robot shape and dtype: observation, fitness, BC (and
+        ``escaped`` with a trap), and with ``diagnostics`` the distance from the start, ``outside`` with a
+        trap and a unicycle's ``SATURATION`` shares so far (they cost step time, so are off unless asked)."""
+        keys = {"observation": ((self.obs_dim,), F32), "fitness": ((), F32), "bc": ((2,), F32)}
+        if self.trap is not None:
+            keys["escaped"] = ((), np.bool_)
+        if self.diagnostics:
+            keys["distance"] = ((), F32)
+            if self.trap is not None:
+                keys["outside"] = ((), np.bool_)
+            keys.update({key: ((), F32) for key in SATURATION[: self.counters]})
+        return keys
+
+    def report(self, s: PointState, out: dict[str, np.ndarray]) -> None:
+        """Write what every step reports (``result_keys``) into the arrays ``out``."""
+        bc = out["bc"]
+        np.copyto(bc, self.reported(s))
+        self.observation(s, out["observation"])
+        out["fitness"][:] = self.fitness(s, bc)
+        if self.trap is not None:
+            out["escaped"][:] = self.escaped(bc)
+        if self.diagnostics:
+            out["distance"][:] = distance(bc)
+            if self.trap is not None:
+                out["outside"][:] = self.outside(bc)
+            shares = s.arrays.flat / np.maximum(s.arrays.t, 1).astype(F32)[:, None]
+            for i, key in enumerate(SATURATION[: self.counters]):
+                out[key][:] = shares[:, i]
 
     def results(self, s: PointState) -> dict[str, Tensor]:
-        """What every step reports: observation, fitness, BC (and ``escaped`` with a trap), and with
-        ``diagnostics`` the ``diagnostic_keys``, which cost the step time and so are off unless asked."""
-        bc = self.reported(s)
-        out = {"observation": self.observation(s), "fitness": self.fitness(s), "bc": bc}
-        if self.trap is not None:
-            out["escaped"] = self.escaped(s)
-        if self.diagnostics:
-            out["distance"] = torch.linalg.vector_norm(bc, dim=1)
-            if self.trap is not None:
-                out["outside"] = self.outside(s)
-            shares = s.flat / s.t.clamp(min=1)[:, None]
-            out.update({key: shares[:, i] for i, key in enumerate(SATURATION[: self.counters])})
-        return out
+        """What every step reports (``result_keys``), as new tensors."""
+        n = len(s.t)
+        out = {key: np.zeros((n, *shape), dtype) for key, (shape, dtype) in self.result_keys().items()}
+        self.report(s, out)
+        return {key: torch.from_numpy(value) for key, value in out.items()}
+
+
+def distance(position: np.ndarray) -> np.ndarray:
+    """The distance from the start (torch's norm kernel, as the state's numbers always had it)."""
+    return torch.linalg.vector_norm(torch.from_numpy(position), dim=1).numpy()
 
 
 class PointEnv(EnvBase):
     """A TorchRL env of ``num_envs`` point robots stepped together; finished robots stay frozen.
 
     ``reset`` reads an optional ``episode_seed`` (num_envs,) entry: each robot's episode is a pure
-    function of its seed. Every step's output carries what ``PointWorld.results`` reports.
+    function of its seed. Every step's output carries what ``PointWorld.results`` reports. With
+    ``reuse_outputs`` set (the rollout loop sets it while it runs), ``_step`` returns one TensorDict made
+    once whose entries are views of the env's own numpy buffers, overwritten by the next step; off (the
+    default), every step returns new tensors, as TorchRL callers expect.
     """
+
+    reuse_outputs: bool = False
 
     def __init__(self, num_envs: int = 1, world: PointWorld | None = None, **world_kwargs) -> None:
         super().__init__(batch_size=torch.Size([num_envs]))
         self.world = world if world is not None else PointWorld(**world_kwargs)
         n, w = num_envs, self.world
-        obs = Composite(
-            observation=Unbounded(shape=(n, w.obs_dim)),
-            fitness=Unbounded(shape=(n,)),
-            bc=Unbounded(shape=(n, 2)),
-            shape=(n,),
-        )
-        if w.trap is not None:
-            obs["escaped"] = Categorical(2, shape=(n,), dtype=torch.bool)
-        for key in w.diagnostic_keys():
-            obs[key] = (
-                Categorical(2, shape=(n,), dtype=torch.bool) if key == "outside" else Unbounded(shape=(n,))
-            )
+        keys = w.result_keys()
+        obs = Composite(shape=(n,))
+        for key, (shape, dtype) in keys.items():
+            flag = dtype is np.bool_
+            obs[key] = Categorical(2, shape=(n,), dtype=torch.bool) if flag else Unbounded(shape=(n, *shape))
         self.observation_spec = obs
         smooth = w.dynamics == "unicycle"  # its controls saturate through tanh: any real action is one
         self.action_spec = Unbounded(shape=(n, w.act_dim)) if smooth else Bounded(-1.0, 1.0, (n, w.act_dim))
@@ -341,20 +416,24 @@ class PointEnv(EnvBase):
         flag = Categorical(2, shape=(n, 1), dtype=torch.bool)
         self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=(n,))
         self._seeds = torch.zeros(n, dtype=torch.int64)
-        self._state: PointState | None = None
+        self._state = PointState.initial(w.directions(self._seeds), w.counters)
+        self._results = {key: np.zeros((n, *shape), dtype) for key, (shape, dtype) in keys.items()}
+        self._reward = np.zeros((n, 1), F32)
+        self._done = np.zeros((n, 1), bool)
+        views = {**self._results, "reward": self._reward, "done": self._done, "truncated": self._done}
+        views["terminated"] = np.zeros((n, 1), bool)
+        self._outputs = TensorDict._new_unsafe(
+            {key: torch.from_numpy(value) for key, value in views.items()}, batch_size=self.batch_size
+        )
 
     @property
     def geometry(self) -> dict | None:
         """What the trap's walls look like from above, for plots (``Task.geometry``)."""
         return self.world.geometry
 
-    def _state_td(self, reward: Tensor | None = None) -> TensorDict:
-        done = (self._state.t >= self.world.max_steps)[:, None]
-        out = self.world.results(self._state)
-        out.update(done=done, terminated=torch.zeros_like(done), truncated=done.clone())
-        if reward is not None:
-            out["reward"] = reward[:, None]
-        return TensorDict(out, batch_size=self.batch_size)
+    def _report(self) -> None:
+        self.world.report(self._state, self._results)
+        np.greater_equal(self._state.arrays.t[:, None], self.world.max_steps, out=self._done)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         """Reset every robot, or those in ``_reset``; ``episode_seed`` seeds each reset episode."""
@@ -365,14 +444,17 @@ class PointEnv(EnvBase):
         if tensordict is not None and "episode_seed" in tensordict.keys():
             seeds = tensordict["episode_seed"].reshape(n).to(torch.int64)
             self._seeds = torch.where(mask, seeds, self._seeds)
-        fresh = PointState.initial(self.world.directions(self._seeds), self.world.counters)
-        self._state = fresh if self._state is None or mask.all() else self._state.where(mask, fresh)
-        return self._state_td()
+        rows = mask.numpy()
+        self._state.restart(rows, self.world.directions(self._seeds[mask]))
+        self._report()
+        return self._outputs.exclude("reward").clone()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        before = self.world.fitness(self._state)
-        self._state = self.world.step(self._state, tensordict["action"])
-        return self._state_td(reward=self.world.fitness(self._state) - before)
+        before = self._results["fitness"].copy()
+        self.world.advance(self._state, tensordict["action"])
+        self._report()
+        np.subtract(self._results["fitness"], before, out=self._reward[:, 0])
+        return self._outputs if self.reuse_outputs else self._outputs.clone()
 
     def _set_seed(self, seed: int | None) -> None:
         base = 0 if seed is None else int(seed)
@@ -397,8 +479,7 @@ class PointGymEnv(gym.Env):
 
     def _observe(self) -> tuple[np.ndarray, dict]:
         res = {k: v[0].numpy()[()] for k, v in self.world.results(self._state).items()}  # scalars as numpy's
-        obs = res.pop("observation").astype(np.float32)
-        return obs, {k: v.astype(np.float32) if v.dtype.kind == "f" else v for k, v in res.items()}
+        return res.pop("observation"), res
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -408,8 +489,7 @@ class PointGymEnv(gym.Env):
 
     def step(self, action):
         before = float(self.world.fitness(self._state)[0])
-        act = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, -1)
-        self._state = self.world.step(self._state, act)
+        self.world.advance(self._state, torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, -1))
         obs, info = self._observe()
         truncated = bool(self._state.t[0] >= self.world.max_steps)
         return obs, float(info["fitness"]) - before, False, truncated, info

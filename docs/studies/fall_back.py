@@ -85,9 +85,7 @@ def with_outside(run: Run) -> list[dict]:
     ``outside`` (so that runs made before its definition changed are measured as the new ones)."""
     world, rows = world_of(run), [dict(row) for row in run.rows]
     for g, arrays in run.populations():
-        state = at_start(world, len(arrays["bc"]))
-        state.pos = torch.as_tensor(arrays["bc"]).float()
-        rows[g]["outside_frac"] = float(world.outside(state).double().mean())
+        rows[g]["outside_frac"] = float(world.outside(np.asarray(arrays["bc"], np.float32)).mean())
     return rows
 
 
@@ -168,9 +166,9 @@ def centre_actions(run: Run, dynamics: str | None = None) -> dict:
     mean, std = norm.frozen()
     s, actions = at_start(world, 1), []
     for _ in range(world.max_steps):
-        action = policy(norm.normalize(world.observation(s), mean, std))[0].clone()
+        action = policy(norm.normalize(torch.from_numpy(world.observation(s)), mean, std))[0].clone()
         actions.append(action)
-        s = world.step(s, action[None])
+        world.advance(s, action[None])
     a = torch.stack(actions).double()
     return {
         "first_action": a[0].tolist(),

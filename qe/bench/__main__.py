@@ -1,5 +1,5 @@
 """``python -m qe.bench <name>``: run one benchmark (``env``, ``novelty``, ``peers``, ``policy``,
-``portable`` or ``throughput``)."""
+``point``, ``portable`` or ``throughput``)."""
 
 from __future__ import annotations
 
@@ -7,12 +7,13 @@ import argparse
 import sys
 
 from . import env as env_bench
-from . import novelty, peers, policy, portable, throughput
+from . import novelty, peers, point, policy, portable, throughput
 
 BENCHES = {
     "env": env_bench.main,
     "novelty": novelty.main,
     "peers": peers.main,
+    "point": point.main,
     "policy": policy.main,
     "portable": portable.main,
     "throughput": throughput.main,

@@ -116,6 +116,7 @@ class EpisodeStream:
         self.forward = policy.bind(k)
         self.obs_sum = torch.zeros(k, policy.obs_dim, dtype=torch.float64)
         self.obs_sumsq = torch.zeros_like(self.obs_sum)
+        self.recorders = np.zeros(0, dtype=np.int64)  # the slots whose episode records: ``recording``'s
         self.out: dict[str, list[Tensor]] = {key: [] for key in (*self.keys, "index", "length", "invalid")}
         self.rec: dict[str, list[Tensor]] = {key: [] for key in ("index", "sum", "sumsq", "count")}
         self.reset_env = guarded(reset_slots, name, self.slot_job, jobs)
@@ -135,7 +136,8 @@ class EpisodeStream:
             self.forward.load(slots, self.jobs.params(new))
             self.obs_sum[rows] = 0.0
             self.obs_sumsq[rows] = 0.0
-        self.n_active, self.n_recording = int(self.active.sum()), int(self.recording.sum())
+        self.recorders = np.flatnonzero(self.recording)
+        self.n_active, self.n_recording = int(self.active.sum()), len(self.recorders)
         return slots
 
     def keep(self, finished: np.ndarray, steps: np.ndarray, state: TensorDictBase) -> None:
@@ -195,9 +197,8 @@ class EpisodeStream:
         """Step the K slots until the work runs out: record, normalise, act, step; at the steps where
         episodes end, keep their results and refill their slots."""
         k, forward, max_steps, obs_clip = self.k, self.forward, self.max_steps, self.obs_clip
-        active, recording, slot_start, obs_sum, obs_sumsq = (
-            self.active, self.recording, self.slot_start, self.obs_sum, self.obs_sumsq
-        )  # fmt: skip
+        active, slot_start = self.active, self.slot_start
+        obs_sum, obs_sumsq = self.obs_sum.numpy(), self.obs_sumsq.numpy()  # views: fill() zeroes rows
         td = self.reset(np.flatnonzero(active), None)
         obs, obs_np, _ = self.read(td)
         norm, norm_np, mean_np, std_np, stats_ok = self.normaliser(obs)
@@ -208,8 +209,8 @@ class EpisodeStream:
         while self.n_active:
             stopping.check()
             if self.n_recording:
-                rows = torch.from_numpy(recording)
-                o = obs[rows].double()
+                rows = self.recorders
+                o = obs_np[rows].astype(np.float64)
                 obs_sum[rows] += o
                 obs_sumsq[rows] += o * o
             np.subtract(obs_np, mean_np, out=norm_np)

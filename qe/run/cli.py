@@ -23,10 +23,6 @@ from qe import __version__, stopping
 
 from . import portable
 from .config import ConfigError, check_group_choices
-from .evaluator import EvaluationError
-from .launch import train
-from .loggers import LoggerError
-from .outputs import OutputError, RunOutputs, atomic_write
 
 OmegaConf.register_new_resolver("qe_version", lambda: __version__, replace=True)  # for --help's header
 
@@ -49,6 +45,13 @@ def concurrent_jobs() -> int:
 
 @hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
+    # The run's modules (torch, TorchRL and the rest) load here, once Hydra has a run to hand over:
+    # --help, --cfg and a refused override never wait for them.
+    from .evaluator import EvaluationError
+    from .launch import train
+    from .loggers import LoggerError
+    from .outputs import OutputError
+
     run_dir = HydraConfig.get().runtime.output_dir
     try:
         train(cfg, run_dir, concurrent_jobs(), accepted=lambda: save_run_config(cfg, run_dir))
@@ -73,6 +76,8 @@ def save_run_config(cfg: DictConfig, run_dir: str) -> None:
     """``.hydra/config.yaml``, ``hydra.yaml`` and ``overrides.yaml``, as Hydra writes them, once the run is
     accepted (the config sets ``hydra.output_subdir: null``, so Hydra writes none of them before the app
     runs and a refused command leaves the run directory as it was)."""
+    from .outputs import atomic_write
+
     hydra_cfg = HydraConfig.get()
     out = Path(run_dir) / ".hydra"
     out.mkdir(parents=True, exist_ok=True)
@@ -87,6 +92,8 @@ def save_run_config(cfg: DictConfig, run_dir: str) -> None:
 
 def checkpoint_note(run_dir: str) -> str:
     """Where the run stands and the command that continues it."""
+    from .outputs import RunOutputs
+
     state = RunOutputs(run_dir).load_checkpoint()
     done = state["generation"] if state else 0
     overrides = [

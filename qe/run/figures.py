@@ -4,14 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-
-from .outputs import atomic_write  # noqa: E402
+from .outputs import atomic_write
 
 
 def square_extent(xy: np.ndarray, walls: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -36,6 +31,12 @@ def final_position_histogram(
     bc = np.asarray(bc, dtype=float)
     xy = bc[np.isfinite(bc).all(axis=1)]
     lo, hi = square_extent(xy, walls)
+    import matplotlib  # here, not at import: a run's start-up (and every worker's) need not load it
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
     fig, ax = plt.subplots(figsize=(5.5, 5))
     h = ax.hist2d(
         xy[:, 0], xy[:, 1], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]], cmap="viridis", cmin=1

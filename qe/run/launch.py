@@ -8,9 +8,11 @@ first (``check_resume``, then the lock), so a refused run has changed nothing.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
 import os
 import sys
+import time
 import traceback
 from collections.abc import Callable
 from pathlib import Path
@@ -201,8 +203,6 @@ def claim(cfg: DictConfig, run_dir: str, accepted: Callable[[], None] | None) ->
 
 
 def log_resume(outputs: RunOutputs, state: dict, generations: int) -> None:
-    import logging
-
     log = logging.getLogger("qe")
     log.info("resuming from %s at generation %d", outputs.loaded_from, state["generation"])
     if generations == state["generation"]:
@@ -256,13 +256,17 @@ def _train(cfg: DictConfig, run_dir: str, world: int, parts: RunParts, state: di
         spawn.Process(target=_worker, args=(r, world, store.port, container, run_dir))
         for r in range(1, world)
     ]
+    started = time.monotonic()
     for p in procs:
         p.start()
     ok = False
     try:
         wait_for_workers(store, procs)
+        joined_s = time.monotonic() - started
+        logging.getLogger("qe").info("%d worker processes ready in %.2f s", len(procs), joined_s)
         context = init_group(0, world, store, parts.launch.worker_timeout_s)
         context.exit_codes = lambda: {rank: p.exitcode for rank, p in enumerate(procs, start=1)}
+        context.joined_s = joined_s
         trainer = run_rank(cfg, run_dir, parts, context, state)
         ok = True
     finally:

@@ -220,8 +220,8 @@ def test_diagnostics_are_reported_only_when_asked_and_alike_by_the_gymnasium_env
 
 def test_walls_stop_at_the_first_face_entered():
     world = PointWorld(**point_robot(trap=TrapShape(**HUMANOID)))
-    pos = torch.tensor([[5.35, 0.0], [5.35, 1.35], [2.45, 1.5], [5.7, 0.0]])
-    delta = torch.tensor([[0.1, 0.0], [0.1, 0.0], [0.1, 0.0], [-0.1, 0.0]])
+    pos = np.array([[5.35, 0.0], [5.35, 1.35], [2.45, 1.5], [5.7, 0.0]], np.float32)
+    delta = np.array([[0.1, 0.0], [0.1, 0.0], [0.1, 0.0], [-0.1, 0.0]], np.float32)
     new, blocked = world.collide(pos, delta)
     assert new[:, 0].tolist() == pytest.approx([5.4, 5.4, 2.5, 5.6])
     assert blocked[:, 0].tolist() == pytest.approx([0.05, 0.05, 0.05, -0.0], abs=1e-6)

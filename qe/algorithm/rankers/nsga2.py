@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from torch import Tensor
 
 from qe import checks
@@ -16,6 +15,8 @@ NORMALIZATIONS = ("population", "front")
 
 def pareto_fronts(scores: np.ndarray) -> np.ndarray:
     """Front index (0 = non-dominated) of each row of ``scores`` under maximisation, via pymoo."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting  # here: workers never sort
+
     fronts = NonDominatedSorting().do(-scores)
     rank = np.empty(scores.shape[0], dtype=np.int64)
     for i, front in enumerate(fronts):
