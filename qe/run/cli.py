@@ -21,8 +21,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from qe import __version__, stopping
 
-from . import portable
+from . import portable, workers
 from .config import ConfigError, check_group_choices
+from .workers import resolve_workers
 
 OmegaConf.register_new_resolver("qe_version", lambda: __version__, replace=True)  # for --help's header
 
@@ -45,6 +46,9 @@ def concurrent_jobs() -> int:
 
 @hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
+    with contextlib.suppress(ValueError, TypeError):  # a bad value: train() refuses it in one line
+        if resolve_workers(cfg.workers, concurrent_jobs()) > 1 and "WORLD_SIZE" not in os.environ:
+            workers.prestart()  # its workers' modules load beside this process's, on another core
     # The run's modules (torch, TorchRL and the rest) load here, once Hydra has a run to hand over:
     # --help, --cfg and a refused override never wait for them.
     from .evaluator import EvaluationError

@@ -203,18 +203,6 @@ def wait_for_workers(store: dist.TCPStore, procs: list, poll_s: float = 0.05) ->
         time.sleep(poll_s)
 
 
-def resolve_workers(workers: int | str, concurrent_jobs: int = 1) -> int:
-    """``auto`` = the cores this process may use, shared among ``concurrent_jobs`` runs started side by
-    side (a parallel Hydra sweep); otherwise the number given (>= 1)."""
-    if workers == "auto":
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-        return max(1, cores // max(1, concurrent_jobs))
-    n = int(workers)
-    if n < 1:
-        raise ValueError(f"workers must be >= 1 or 'auto', got {workers}")
-    return n
-
-
 def single_thread_per_worker(world: int) -> None:
     """With one worker per core, each process computes on one thread."""
     if world > 1:

@@ -9,7 +9,6 @@ first (``check_resume``, then the lock), so a refused run has changed nothing.
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
 import os
 import sys
 import time
@@ -30,7 +29,6 @@ from .distributed import (
     init_group,
     main_store,
     report_failure,
-    resolve_workers,
     single_thread_per_worker,
     under_torchrun,
     wait_for_workers,
@@ -40,6 +38,8 @@ from .evaluator import EvaluationError
 from .identity import differences, rank_identity, rank_mismatch, run_identity
 from .outputs import DirectoryInUse, RunLock, RunOutputs, check_format
 from .trainer import Trainer
+from .workers import context as worker_context
+from .workers import resolve_workers
 
 LOG = "cli.log"  # Hydra's job log in the run directory (the app's module is qe/run/cli.py)
 LOOPBACK = "lo0" if sys.platform == "darwin" else "lo"  # the loopback interface's name
@@ -247,13 +247,11 @@ def _train(cfg: DictConfig, run_dir: str, world: int, parts: RunParts, state: di
         return run_rank(cfg, run_dir, parts, None, state)
     single_thread_per_worker(world)
     os.environ.setdefault("GLOO_SOCKET_IFNAME", LOOPBACK)  # gloo's own sockets on loopback too
-    if mp.get_start_method(allow_none=True) not in (None, "spawn", "fork", "forkserver"):
-        mp.set_start_method("spawn", force=True)  # a joblib (loky) job: its children cannot use "loky"
     store = main_store(world)
     container = OmegaConf.to_container(cfg, resolve=True)
-    spawn = mp.get_context("spawn")
+    start = worker_context()
     procs = [
-        spawn.Process(target=_worker, args=(r, world, store.port, container, run_dir))
+        start.Process(target=_worker, args=(r, world, store.port, container, run_dir))
         for r in range(1, world)
     ]
     started = time.monotonic()

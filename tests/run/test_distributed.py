@@ -149,7 +149,7 @@ def test_a_worker_that_dies_while_starting_fails_the_run_at_once(tmp_path):
 
 def test_parallel_sweep_jobs_share_the_cores():
     from qe.run.cli import jobs_at_once
-    from qe.run.distributed import resolve_workers
+    from qe.run.workers import resolve_workers
 
     assert [jobs_at_once(n, 16) for n in (None, 1, 4, -1, -2, -40)] == [1, 1, 4, 16, 15, 1]
     assert resolve_workers("auto", concurrent_jobs=jobs_at_once(2, 2)) == max(1, resolve_workers("auto") // 2)

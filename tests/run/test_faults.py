@@ -17,7 +17,8 @@ from objectives import Fitness
 from qe.algorithm.rankers import ScalarRanker
 from qe.algorithm.selection import Selection
 from qe.evaluation.records import Evaluation
-from qe.run.cli import hydra_quoted, train
+from qe.run.cli import hydra_quoted
+from qe.run.launch import train
 from qe.run.outputs import RunOutputs
 from qe.run.trainer import TIMING_KEYS
 from tests.conftest import FAST, ROOT, run_cli
@@ -240,15 +241,19 @@ def children(parent: int) -> list[int]:
     return found
 
 
+def workers_of(main: int) -> list[int]:
+    """The worker processes of the run ``main``: the children of its fork server (``qe.run.workers``)."""
+    (server,) = [pid for pid in children(main) if b"forkserver" in open(f"/proc/{pid}/cmdline", "rb").read()]
+    return children(server)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGSTOP, signal.SIGKILL])
 def test_a_frozen_or_killed_worker_ends_the_run_naming_it(tmp_path, sig):
     proc = start(
         *SLOW_ENOUGH, "generations=200", "workers=2", "worker_timeout_s=5", f"hydra.run.dir={tmp_path}"
     )
     wait_for_rows(tmp_path, 2, proc)
-    (worker,) = [
-        pid for pid in children(proc.pid) if b"spawn_main" in open(f"/proc/{pid}/cmdline", "rb").read()
-    ]
+    (worker,) = workers_of(proc.pid)
     os.kill(worker, sig)
     try:
         _, err = proc.communicate(timeout=60)

@@ -14,27 +14,41 @@ suite's processes share them; its runs are those of the study bit for bit (one w
   generations 13, 12 and 8 (asserted ≥ 0.25).
 """
 
+import json
+import subprocess
+import sys
+
 import pytest
 
-from qe.run.launch import train
+from qe.run.portable import cpu_flags
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.skipif(
+    not {"avx2", "fma"} <= cpu_flags(), reason="portable=true needs an x86-64 CPU with AVX2 and FMA"
+)
 
 
-def run(compose_cfg, tmp_path, objective, seed, generations):
-    cfg = compose_cfg(
-        f"objective={objective}", "env=deceptive_point", f"seed={seed}", f"generations={generations}",
-        "workers=1", "env.task.batch_size=1005", "logger=local", "progress=false", "output.histogram=false",
-        "output.population_every=1000",
-    )  # fmt: skip
-    rows = train(cfg, str(tmp_path / f"{objective}_s{seed}")).outputs.read_metrics()
+def run(tmp_path, objective, seed, generations):
+    """A run of the study's config under ``portable=true`` (a process of its own: the kernels are pinned
+    before the libraries load), its metrics rows."""
+    run_dir = tmp_path / f"{objective}_s{seed}"
+    args = [
+        "portable=true", f"objective={objective}", "env=deceptive_point", f"seed={seed}",
+        f"generations={generations}", "workers=1", "env.task.batch_size=1005", "logger=local",
+        "progress=false", "output.histogram=false", "output.population_every=1000",
+        f"hydra.run.dir={run_dir}",
+    ]  # fmt: skip
+    subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=ROOT, check=True, capture_output=True)
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     assert len(rows) == generations
     return rows
 
 
 @pytest.mark.regression
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_es_stays_pinned_at_the_wall_while_qe_es_gets_out(compose_cfg, tmp_path, seed):
-    es = run(compose_cfg, tmp_path, "es", seed, 30)
-    qe = run(compose_cfg, tmp_path, "quality_evolvability", seed, 30)
+def test_es_stays_pinned_at_the_wall_while_qe_es_gets_out(tmp_path, seed):
+    es = run(tmp_path, "es", seed, 30)
+    qe = run(tmp_path, "quality_evolvability", seed, 30)
     assert max(r["escaped_frac"] for r in es) <= 0.01
     assert es[-1]["fitness_mean"] >= 5.4 and es[-1]["evolvability"] <= 0.2, es[-1]
     assert qe[-1]["evolvability"] >= max(100.0, 1000 * es[-1]["evolvability"]), (qe[-1], es[-1])
