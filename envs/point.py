@@ -217,6 +217,10 @@ class PointWorld:
         self._faces = [
             tuple(walls[:, j, None] for j in (2 * a, 2 * a + 1, 2 - 2 * a, 3 - 2 * a)) for a in (0, 1)
         ]
+        # per axis: the (lo, hi) of the walls' bounding box: a robot outside it is inside no wall
+        self._box = [
+            (walls[:, 2 * a].min(initial=np.inf), walls[:, 2 * a + 1].max(initial=-np.inf)) for a in (0, 1)
+        ]
         self.obs_dim = (5 if dynamics in UNICYCLES else 3) + (2 if directional else 0)
         self.act_dim = 2
 
@@ -239,66 +243,68 @@ class PointWorld:
     def advance(self, s: PointState, action: Tensor) -> None:
         """One step of every robot of ``s``, in place (robots past ``max_steps`` stay as they are)."""
         v = s.arrays
-        pos, blocked, heading, speed, moved, t, flat = (
-            v.pos,
-            v.blocked,
-            v.heading,
-            v.speed,
-            v.moved,
-            v.t,
-            v.flat,
-        )
         act = action.detach().numpy().astype(F32, copy=False)
-        alive = t < self.max_steps
+        alive = v.t < self.max_steps
+        every = bool(alive.all())
+        robots = True if every else alive  # where to write: everywhere, or where the episode goes on
+        rows = True if every else alive[:, None]
+        delta = np.empty_like(v.pos)
         if self.dynamics == "velocity":
             norm = torch.linalg.vector_norm(torch.from_numpy(act), dim=1, keepdim=True).numpy()
-            delta = F32(self.speed) * act / np.maximum(norm, F32(1.0))
+            np.divide(F32(self.speed) * act, np.maximum(norm, F32(1.0)), out=delta)
         else:
             if self.dynamics == "unicycle":
                 a = torch.tanh(torch.from_numpy(act)).numpy()
-                new_speed = speed + F32(self.accel) * (a[:, 0] - speed / F32(self.speed))
+                speed = v.speed + F32(self.accel) * (a[:, 0] - v.speed / F32(self.speed))
             else:  # clamped (no reverse) or reversing: hard limits
-                a = np.clip(act, F32(-1.0), F32(1.0))
-                free = speed + F32(self.accel) * a[:, 0]
+                a = np.minimum(np.maximum(act, F32(-1.0)), F32(1.0))
+                free = v.speed + F32(self.accel) * a[:, 0]
                 low = -self.speed if self.dynamics == "reversing_unicycle" else 0.0
-                new_speed = np.clip(free, F32(low), F32(self.speed))
-            new_heading = heading + F32(self.turn_rate) * a[:, 1]
-            cos, sin = (f(torch.from_numpy(new_heading)).numpy() for f in (torch.cos, torch.sin))
-            delta = np.stack([new_speed * cos, new_speed * sin], axis=1)
+                speed = np.minimum(np.maximum(free, F32(low)), F32(self.speed))
+            heading = v.heading + F32(self.turn_rate) * a[:, 1]
+            cos, sin = (f(torch.from_numpy(heading)).numpy() for f in (torch.cos, torch.sin))
+            np.multiply(speed, cos, out=delta[:, 0])
+            np.multiply(speed, sin, out=delta[:, 1])
             if self.counters:
                 if self.dynamics == "unicycle":
                     saturated = np.abs(a) > F32(FLAT)
-                    counts = (saturated[:, 0], saturated[:, 1], np.abs(new_speed) < F32(0.01 * self.speed))
+                    counts = (saturated[:, 0], saturated[:, 1], np.abs(speed) < F32(0.01 * self.speed))
                 else:
                     saturated = np.abs(act) >= F32(1.0)
-                    counts = (saturated[:, 0] | (free != new_speed), saturated[:, 1], new_speed == 0)
-                np.add(flat, np.stack(counts, axis=1), out=flat, where=alive[:, None])
-            np.copyto(heading, new_heading, where=alive)
-            np.copyto(speed, new_speed, where=alive)
-        new_pos, new_blocked = self.collide(pos, delta)
-        np.copyto(moved, new_pos - pos, where=alive[:, None])
-        np.copyto(pos, new_pos, where=alive[:, None])
-        np.copyto(blocked, new_blocked, where=alive[:, None])
-        np.add(t, alive, out=t)
+                    counts = (saturated[:, 0] | (free != speed), saturated[:, 1], speed == 0)
+                np.add(v.flat, np.stack(counts, axis=1), out=v.flat, where=rows)
+            np.copyto(v.heading, heading, where=robots)
+            np.copyto(v.speed, speed, where=robots)
+        pos, blocked = self.collide(v.pos, delta)
+        np.subtract(pos, v.pos, out=v.moved, where=rows)
+        np.copyto(v.pos, pos, where=rows)
+        np.copyto(v.blocked, blocked, where=rows)
+        np.add(v.t, alive, out=v.t)
 
     def collide(self, pos: np.ndarray, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Axis by axis: move, and stop at the first face of any wall entered (so robots slide along walls).
 
         Returns the new positions and the part of the move the walls stopped (zero without contact).
+        Only the robots whose move ends within the walls' bounding box are tested wall by wall.
         """
+        new = pos + delta
         if not len(self.walls):
-            return pos + delta, np.zeros_like(pos)
-        new = pos.copy()
-        for axis, (lo, hi, o_lo, o_hi) in enumerate(self._faces):  # (n_walls, K) tests: reduced over walls
-            moved, other = new[:, axis] + delta[:, axis], new[:, 1 - axis]
-            inside = (moved > lo) & (moved < hi) & (other > o_lo) & (other < o_hi)
-            if not inside.any():
-                new[:, axis] = moved
+            return new, np.zeros_like(pos)
+        new[:, 1] = pos[:, 1]  # the y move is made after the x move
+        for axis, (lo, hi, o_lo, o_hi) in enumerate(self._faces):  # (n_walls, m) tests: reduced over walls
+            moved = new[:, 1] + delta[:, 1] if axis else new[:, 0]
+            other = new[:, 1 - axis]
+            (b_lo, b_hi), (c_lo, c_hi) = self._box[axis], self._box[1 - axis]
+            near = np.flatnonzero((moved > b_lo) & (moved < b_hi) & (other > c_lo) & (other < c_hi))
+            new[:, axis] = moved
+            if not len(near):
                 continue
+            m, o = moved[near], other[near]
+            inside = (m > lo) & (m < hi) & (o > o_lo) & (o < o_hi)
             forward_face = np.where(inside, lo, F32(np.inf)).min(axis=0)
             backward_face = np.where(inside, hi, F32(-np.inf)).max(axis=0)
-            face = np.where(delta[:, axis] > 0, forward_face, backward_face)
-            new[:, axis] = np.where(inside.any(axis=0), face, moved)
+            face = np.where(delta[near, axis] > 0, forward_face, backward_face)
+            new[near, axis] = np.where(inside.any(axis=0), face, m)
         return new, pos + delta - new
 
     def reported(self, s: PointState) -> np.ndarray:
