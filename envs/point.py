@@ -35,8 +35,9 @@ same fitness, the fitness gradient inside the trap vanishes, and Adam's coupled 
 random-walks the policy out of the trap; a physical robot pressed against a wall keeps a graded
 fitness (pushing harder gets further), which is what keeps ES trapped in the paper.
 
-``PointWorld`` is the batched torch dynamics over a ``PointState``; ``PointEnv`` is a TorchRL ``EnvBase``
-over a batch of robots (one per offspring); ``PointGymEnv`` is the same robot as a single gymnasium env.
+``PointWorld`` is the batched dynamics (numpy, in place) over a ``PointState``; ``PointEnv`` is a TorchRL
+``EnvBase`` over a batch of robots (one per offspring); ``PointGymEnv`` is the same robot as a single
+gymnasium env.
 """
 
 from __future__ import annotations
@@ -159,9 +160,6 @@ class PointState:
             super().__setattr__("_arrays", views)
         return self._arrays
 
-    def clone(self) -> PointState:
-        return PointState(**{f.name: getattr(self, f.name).clone() for f in fields(self)})
-
     def restart(self, rows: np.ndarray, direction: Tensor) -> None:
         """Put the robots ``rows`` back at the start, at rest facing +x, their episodes' ``direction``."""
         for f in fields(self):
@@ -233,12 +231,6 @@ class PointWorld:
         if not self.directional:
             return DIRECTIONS[0].expand(seeds.shape[0], 2).clone()
         return DIRECTIONS[[episode_direction(s) for s in seeds.tolist()]]
-
-    def step(self, s: PointState, action: Tensor) -> PointState:
-        """The state one step on (``s`` itself unchanged)."""
-        new = s.clone()
-        self.advance(new, action)
-        return new
 
     def advance(self, s: PointState, action: Tensor) -> None:
         """One step of every robot of ``s``, in place (robots past ``max_steps`` stay as they are)."""
@@ -490,7 +482,7 @@ class PointGymEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         k = int(self.np_random.integers(8)) if self.world.directional else 0
-        self._state = PointState.initial(DIRECTIONS[k][None].clone(), self.world.counters)
+        self._state = PointState.initial(DIRECTIONS[k][None], self.world.counters)
         return self._observe()
 
     def step(self, action):
