@@ -8,9 +8,10 @@ random actions, no policy and no loop; (3) the bare batched forward of K policie
 ``BoundPolicy.step`` (what the loop runs, numpy's stacked ``matmul``), torch's ``baddbmm`` on the same
 weights, and, as the memory-bandwidth floor, one pass reading every weight (a column sum of the K
 parameter vectors). Then what each part costs per step of K robots: the world, the policy, and the rest
-(the loop and the TorchRL env around the world); and the start-up: ``python train.py --help`` in a fresh
-process, and with 2 workers the time from starting the worker processes to all of them ready (imported,
-parts built, joined). Each figure is the best of ``--rounds`` interleaved rounds (noise only slows a run).
+(the loop, the TorchRL env around the world and the generation's update spread over its steps); and the
+start-up, in fresh processes as a user starts them: ``python train.py --help``, and a 2-worker run's time
+from starting its worker processes to all of them ready (imported, parts built, joined; from its log).
+Each figure is the best of ``--rounds`` interleaved rounds (noise only slows a run).
 Prints a table, then one JSON line.
 """
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import subprocess
 import sys
 import tempfile
@@ -42,28 +44,29 @@ def default_task(overrides: list[str] = ()):
 
 def training_rate(workers: int, generations: int, extra: list[str] = ()) -> dict:
     """The default job for ``generations`` generations on ``workers`` workers: robot-steps/s and seconds
-    per generation over the generations after the first, and how long the worker processes took to be
-    ready (started, imported, their parts built; None with one worker)."""
+    per generation over the generations after the first."""
     torch.set_num_threads(1)
     cfg = default_task([f"workers={workers}", f"generations={generations}", "output.histogram=false", *extra])
     with tempfile.TemporaryDirectory() as run_dir:
-        trainer = train(cfg, run_dir)
-        rows = trainer.outputs.read_metrics()
+        rows = train(cfg, run_dir).outputs.read_metrics()
     steps, wall = rows[-1]["env_steps"] - rows[0]["env_steps"], rows[-1]["wall_s"] - rows[0]["wall_s"]
-    context = trainer.evaluator.context
-    ready = None if context is None else context.joined_s
-    return {"steps_per_s": steps / wall, "s_per_gen": wall / (len(rows) - 1), "workers_ready_s": ready}
+    return {"steps_per_s": steps / wall, "s_per_gen": wall / (len(rows) - 1)}
 
 
-def help_seconds(rounds: int) -> float:
-    """The best of ``rounds`` runs of ``python train.py --help``, in a fresh process each."""
-    script = Path(__file__).resolve().parents[2] / "train.py"
-    best = float("inf")
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, str(script), "--help"], check=True, capture_output=True)
-        best = min(best, time.perf_counter() - t0)
-    return best
+def start_up(extra: list[str]) -> dict:
+    """In fresh processes, as a user starts them: ``python train.py --help``'s seconds, and for a 2-worker
+    run of one generation the seconds from starting its worker processes to all of them ready (imported,
+    parts built, joined), as the run's log gives them."""
+    script = str(Path(__file__).resolve().parents[2] / "train.py")
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, script, "--help"], check=True, capture_output=True)
+    help_s = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as run_dir:
+        args = ["workers=2", "generations=1", "logger=local", "progress=false", f"hydra.run.dir={run_dir}"]
+        subprocess.run([sys.executable, script, *args, *extra], check=True, capture_output=True, cwd=run_dir)
+        log = (Path(run_dir) / "cli.log").read_text()
+    ready = float(re.search(r"worker processes ready in ([0-9.]+) s", log).group(1))
+    return {"help_s": help_s, "workers_ready_s": ready}
 
 
 def best_us(fn: Callable[[], None], calls: int) -> float:
@@ -136,7 +139,7 @@ def main(argv: list[str] | None = None) -> dict:
     k = int(default_task().env.task.batch_size)
     world_step, forwards = parts(k)
     train_best = {w: {"steps_per_s": 0.0} for w in args.workers}
-    ready = float("inf")
+    start = {"help_s": float("inf"), "workers_ready_s": float("inf")}
     us = {"world": float("inf"), **{name: float("inf") for name in forwards}}
     with one_blas_thread():
         for _ in range(args.rounds):
@@ -144,8 +147,8 @@ def main(argv: list[str] | None = None) -> dict:
                 run = training_rate(w, args.generations, extra)
                 if run["steps_per_s"] > train_best[w]["steps_per_s"]:
                     train_best[w] = run
-                if run["workers_ready_s"] is not None:
-                    ready = min(ready, run["workers_ready_s"])
+            fresh = start_up(extra)
+            start = {key: min(value, fresh[key]) for key, value in start.items()}
             us["world"] = min(us["world"], best_us(world_step, args.steps))
             for name, fn in forwards.items():
                 us[name] = min(us[name], best_us(fn, args.steps))
@@ -167,11 +170,9 @@ def main(argv: list[str] | None = None) -> dict:
             "policy_vs_best_forward": round(us["bound_policy"] / min(us["bound_policy"], us["baddbmm"]), 3),
             "policy_vs_read_weights": round(us["bound_policy"] / us["read_weights"], 3),
             f"train_{one}w_vs_world": round(train_best[one]["steps_per_s"] / (1e6 * k / us["world"]), 3),
-            "help_s": round(help_seconds(args.rounds), 3),
+            **{key: round(value, 3) for key, value in start.items()},
         }
     )
-    if ready < float("inf"):
-        result["workers_ready_s"] = round(ready, 3)
     for key, value in result.items():
         print(f"{key:34s} {value}")
     print(json.dumps(result))

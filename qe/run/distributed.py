@@ -86,12 +86,15 @@ def silent_ranks(
     """Which ranks failed the results of ``key``, and why, in words, for rank 0's one line: the reason
     a failing rank left in the store; else how its process ended (where this process started it,
     ``DistContext.exit_codes``); else, for a rank that did not post ``key/done/<rank>``, whether the
-    group gave up on it after ``timeout_s`` (frozen) or lost it sooner, after ``waited_s``."""
+    group gave up on it after ``timeout_s`` (frozen) or lost it sooner, after ``waited_s``. A rank can
+    also freeze after posting its results, inside the gather: when nothing else explains a gather that
+    timed out, the ranks that posted are named (one of them stopped)."""
     codes = ctx.exit_codes() if ctx.exit_codes is not None else {}
     deadline = time.monotonic() + 1.0  # a killed process's sockets close just before it can be reaped
     while codes and all(c is None for c in codes.values()) and time.monotonic() < deadline:
         time.sleep(0.05)
         codes = ctx.exit_codes()
+    frozen = f"(frozen: no result within worker_timeout_s={timeout_s:g})" if timeout_s is not None else ""
     why = []
     for r in range(1, ctx.world):
         done = ctx.store.check([f"{key}/done/{r}"])
@@ -101,15 +104,16 @@ def silent_ranks(
         elif codes.get(r) is not None:
             why.append(f"worker rank {r} {exit_phrase(codes[r])} at generation {generation}")
         elif not done and timeout_s is not None and waited_s >= timeout_s:
-            why.append(
-                f"worker rank {r} stopped answering at generation {generation} (frozen: no result within "
-                f"worker_timeout_s={timeout_s:g})"
-            )
+            why.append(f"worker rank {r} stopped answering at generation {generation} {frozen}")
         elif not done:
             why.append(
                 f"worker rank {r} was lost at generation {generation} after {waited_s:.1f} s (its process "
                 "ended or was killed without a result)"
             )
+    if not why and timeout_s is not None and waited_s >= timeout_s and ctx.world > 1:
+        ranks = list(range(1, ctx.world))
+        who = f"worker rank {ranks[0]}" if len(ranks) == 1 else f"one of worker ranks {ranks}"
+        why.append(f"{who} stopped answering at generation {generation}, in the results' gather {frozen}")
     return "; ".join(why) or f"the process group failed at generation {generation}"
 
 

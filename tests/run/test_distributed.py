@@ -216,3 +216,24 @@ def test_a_stray_torchrun_variable_is_one_line_before_any_work(tmp_path):
         "run with torchrun, or unset RANK"
     )
     assert not (tmp_path / "checkpoint.pt").exists()
+
+
+def test_a_rank_frozen_inside_the_gather_is_named_after_the_timeout():
+    """A worker can post its results and then stop inside the gather: once the gather has timed out and
+    nothing else explains it, the ranks that posted are named as frozen (with one worker, that one)."""
+    from torch.distributed import HashStore
+
+    from qe.run.distributed import silent_ranks
+
+    store = HashStore()
+    store.set("g2/done/1", "1")
+    one = DistContext(rank=0, world=2, store=store)
+    line = silent_ranks(one, "g2", 2, timeout_s=5.0, waited_s=15.2)
+    assert line == (
+        "worker rank 1 stopped answering at generation 2, in the results' gather "
+        "(frozen: no result within worker_timeout_s=5)"
+    )
+    store.set("g2/done/2", "1")
+    two = DistContext(rank=0, world=3, store=store)
+    assert silent_ranks(two, "g2", 2, 5.0, 15.2).startswith("one of worker ranks [1, 2] stopped answering")
+    assert silent_ranks(one, "g2", 2, 5.0, 1.0) == "the process group failed at generation 2"  # not timed out
