@@ -288,7 +288,8 @@ class PointWorld:
             other = new[:, 1 - axis]
             (b_lo, b_hi), (c_lo, c_hi) = self._box[axis], self._box[1 - axis]
             near = np.flatnonzero((moved > b_lo) & (moved < b_hi) & (other > c_lo) & (other < c_hi))
-            new[:, axis] = moved
+            if axis:
+                new[:, 1] = moved
             if not len(near):
                 continue
             m, o = moved[near], other[near]

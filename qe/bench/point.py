@@ -18,6 +18,7 @@ Prints a table, then one JSON line.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import re
 import subprocess
@@ -85,7 +86,7 @@ def parts(k: int) -> tuple[Callable[[], None], dict[str, Callable[[], None]]]:
     out = {key: np.zeros((k, *shape), dtype) for key, (shape, dtype) in world.result_keys().items()}
     rng = np.random.default_rng(0)
     actions = [torch.from_numpy(rng.uniform(-1.5, 1.5, (k, 2)).astype(np.float32)) for _ in range(64)]
-    counter = iter(range(10**12))
+    counter = itertools.count()
 
     def world_step() -> None:
         i = next(counter)

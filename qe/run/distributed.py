@@ -30,7 +30,6 @@ class DistContext:
     namespace: str = ""  # prefix of this attempt's store keys (torchrun keeps its store across restarts)
     bytes_sent: int = 0  # what this rank has sent: its ``all_gather`` payloads and its work claims
     exit_codes: Callable[[], dict[int, int | None]] | None = None  # of the ranks this process started
-    joined_s: float | None = None  # from starting those ranks to the last one joining, its parts built
 
     @property
     def is_main(self) -> bool:

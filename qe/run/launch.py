@@ -260,11 +260,10 @@ def _train(cfg: DictConfig, run_dir: str, world: int, parts: RunParts, state: di
     ok = False
     try:
         wait_for_workers(store, procs)
-        joined_s = time.monotonic() - started
-        logging.getLogger("qe").info("%d worker processes ready in %.2f s", len(procs), joined_s)
+        ready_s = time.monotonic() - started  # qe.bench point reads this line
+        logging.getLogger("qe").info("%d worker processes ready in %.2f s", len(procs), ready_s)
         context = init_group(0, world, store, parts.launch.worker_timeout_s)
         context.exit_codes = lambda: {rank: p.exitcode for rank, p in enumerate(procs, start=1)}
-        context.joined_s = joined_s
         trainer = run_rank(cfg, run_dir, parts, context, state)
         ok = True
     finally:
