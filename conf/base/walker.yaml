@@ -8,6 +8,7 @@ task:
     _partial_: true
     env_id: ${env.id}
     info_keys: ${env.info_keys}
+    diagnostics: false    # true: the env also reports all_saturated and saturated (shares of the episode's steps)
   max_steps: 1000         # the env truncates at 1000 steps (16.5 s) itself
   batch_size: auto        # K, the envs one worker steps together: auto times each of auto_sizes at start-up
   auto_sizes: [1, 2, 4, 8]

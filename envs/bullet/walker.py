@@ -40,10 +40,12 @@ class WalkerEnv(gym.Env):
         deceptive: bool = False,
         max_steps: int = 1000,
         terminate_on_fall: bool = True,
+        diagnostics: bool = False,
         render_mode: str | None = None,
     ) -> None:
         self.spec_robot = ROBOTS[robot] if isinstance(robot, str) else robot
         self.directional, self.deceptive = directional, deceptive
+        self.diagnostics = diagnostics
         self.max_steps, self.terminate_on_fall = int(max_steps), terminate_on_fall
         self.render_mode = render_mode
         self._p = BulletClient(connection_mode=pybullet.DIRECT)
@@ -55,6 +57,7 @@ class WalkerEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (len(self.motors),), np.float32)
         self._direction = DIRECTIONS[0]
         self._t = 0
+        self._saturated = np.zeros(2, np.int64)  # this episode's steps: every actuator saturated; actuator-steps
 
     # -- building the world, once ---------------------------------------------------------------
     def _build(self) -> None:
@@ -144,12 +147,17 @@ class WalkerEnv(gym.Env):
         if self.directional:
             self._direction = DIRECTIONS[int(self.np_random.integers(8))]
         self._t = 0
+        self._saturated[:] = 0
         self._initial_z = None
         obs, _ = self._observe()
         return obs, self._info()
 
     def step(self, action):
-        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64), -1.0), 1.0)
+        raw = np.asarray(action, dtype=np.float64)
+        a = np.minimum(np.maximum(raw, -1.0), 1.0)
+        if self.diagnostics:  # the clip's flat region: an actuator whose action is past ±1 ignores a change
+            saturated = int(np.count_nonzero(np.abs(raw) >= 1.0))
+            self._saturated += (saturated == len(a), saturated)
         self._set_torques(forces=(self._power * a).tolist())
         self._step_simulation()
         self._t += 1
@@ -202,6 +210,10 @@ class WalkerEnv(gym.Env):
             info["escaped"] = np.bool_(xy[0] > self.spec_robot.escape_x)
         if self.directional:
             info["direction"] = self._direction.copy()
+        if self.diagnostics:
+            steps = max(self._t, 1)
+            info["all_saturated"] = np.float32(self._saturated[0] / steps)
+            info["saturated"] = np.float32(self._saturated[1] / (steps * len(self.motors)))
         return info
 
     @property

@@ -76,6 +76,22 @@ def test_truncated_episode_reports_its_fitness():
     env.close()
 
 
+def test_diagnostics_count_the_steps_the_clip_makes_an_actuator_ignore_its_action():
+    env = WalkerEnv("ant", max_steps=40, terminate_on_fall=False, diagnostics=True)
+    _, info = env.reset(seed=2)
+    assert info["all_saturated"] == 0.0 and info["saturated"] == 0.0
+    actions = [np.full(8, 1.5)] * 10 + [np.r_[np.full(6, -1.0), 0.5, 0.9]] * 10 + [np.full(8, 0.3)] * 20
+    for a in actions:
+        *_, info = env.step(a)
+    assert info["all_saturated"] == pytest.approx(10 / 40)  # only the first ten steps have all 8 past ±1
+    assert info["saturated"] == pytest.approx((10 * 8 + 10 * 6) / (40 * 8))
+    env.reset(seed=2)
+    *_, info = env.step(np.zeros(8))
+    assert info["all_saturated"] == 0.0  # a new episode counts from zero
+    assert "saturated" not in WalkerEnv("ant").reset(seed=0)[1]  # off by default: the info as before
+    env.close()
+
+
 def test_directional_fitness_is_the_projection_and_all_directions_occur():
     env = WalkerEnv("ant", directional=True, max_steps=20)
     seen = set()
