@@ -29,7 +29,11 @@ DIRECTIONS = np.array([[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] fo
 
 
 class WalkerEnv(gym.Env):
-    """A legged robot walking on a plane; ``directional`` and ``deceptive`` give the paper's variants."""
+    """A legged robot walking on a plane; ``directional`` and ``deceptive`` give the paper's variants.
+
+    ``diagnostics`` adds to the info the clip's flat region as shares of the episode so far: of its steps
+    with every actuator's action past ±1 (``all_saturated``: no change of the action moves the robot
+    differently) and of its actuator-steps past ±1 (``saturated``)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
@@ -57,7 +61,7 @@ class WalkerEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (len(self.motors),), np.float32)
         self._direction = DIRECTIONS[0]
         self._t = 0
-        self._saturated = np.zeros(2, np.int64)  # this episode's steps: every actuator saturated; actuator-steps
+        self._saturated = np.zeros(2, np.int64)  # steps with every actuator past ±1; actuator-steps past ±1
 
     # -- building the world, once ---------------------------------------------------------------
     def _build(self) -> None:
