@@ -47,6 +47,7 @@ from dataclasses import dataclass, fields
 from types import SimpleNamespace
 
 import gymnasium as gym
+import numba
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -170,9 +171,9 @@ class PointState:
 class PointWorld:
     """Batched kinematics of K point robots: drive, collide with walls, observe, score.
 
-    The math is numpy on the state's own memory (a few dozen ufuncs on K robots a step cost less than
-    torch's per-op dispatch), in float32 as the state is, each operation as torch computed it; the
-    transcendentals (tanh, cos, sin, norms) stay torch's kernels, so a step gives the bits it always gave.
+    A step is one compiled pass over the robots (``_step_robots``, numba) on the state's own memory, in
+    float32 as the state is, with no fused multiply-add and the C library's tanh, cos, sin and sqrt: the
+    same bits for any batch size, and on any CPU with the same C library.
     """
 
     def __init__(
@@ -210,15 +211,25 @@ class PointWorld:
         self.counters = len(SATURATION) if diagnostics and dynamics in UNICYCLES else 0
         self.walls = self.trap.boxes() if self.trap is not None else torch.zeros(0, 4)
         self.geometry = {"boxes": self.walls.tolist()} if self.trap is not None else None
-        walls = self.walls.numpy()
-        # per axis: the walls' faces along it (lo, hi) and across it (lo, hi), as (n_walls, 1) columns
-        self._faces = [
-            tuple(walls[:, j, None] for j in (2 * a, 2 * a + 1, 2 - 2 * a, 3 - 2 * a)) for a in (0, 1)
-        ]
-        # per axis: the (lo, hi) of the walls' bounding box: a robot outside it is inside no wall
-        self._box = [
-            (walls[:, 2 * a].min(initial=np.inf), walls[:, 2 * a + 1].max(initial=-np.inf)) for a in (0, 1)
-        ]
+        self._walls = np.ascontiguousarray(self.walls.numpy())
+        trap, half = self.trap, (self.trap.thickness / 2 if self.trap is not None else 0.0)
+        low = -self.speed if dynamics == "reversing_unicycle" else 0.0
+        at_trap = (
+            (trap.escape_x, trap.opening_x, trap.front_x + half, trap.half_width + half) if trap else (0,) * 4
+        )
+        constants = (
+            self.speed,
+            self.accel,
+            self.turn_rate,
+            low,
+            self.compliance,
+            *at_trap,
+            FLAT,
+            0.01 * self.speed,
+        )
+        self._constants = np.array(constants, np.float64).astype(F32)  # each rounded once, as F32(x) would
+        self._code = DYNAMICS.index(dynamics)
+        self._bound = None  # (state views, results, the kernel's arguments for them): made when they change
         self.obs_dim = (5 if dynamics in UNICYCLES else 3) + (2 if directional else 0)
         self.act_dim = 2
 
@@ -234,145 +245,15 @@ class PointWorld:
 
     def advance(self, s: PointState, action: Tensor) -> None:
         """One step of every robot of ``s``, in place (robots past ``max_steps`` stay as they are)."""
-        v = s.arrays
-        act = action.detach().numpy().astype(F32, copy=False)
-        alive = v.t < self.max_steps
-        every = bool(alive.all())
-        robots = True if every else alive  # where to write: everywhere, or where the episode goes on
-        rows = True if every else alive[:, None]
-        delta = np.empty_like(v.pos)
-        if self.dynamics == "velocity":
-            norm = torch.linalg.vector_norm(torch.from_numpy(act), dim=1, keepdim=True).numpy()
-            np.divide(F32(self.speed) * act, np.maximum(norm, F32(1.0)), out=delta)
-        else:
-            if self.dynamics == "unicycle":
-                a = torch.tanh(torch.from_numpy(act)).numpy()
-                speed = v.speed + F32(self.accel) * (a[:, 0] - v.speed / F32(self.speed))
-            else:  # clamped (no reverse) or reversing: hard limits
-                a = np.minimum(np.maximum(act, F32(-1.0)), F32(1.0))
-                free = v.speed + F32(self.accel) * a[:, 0]
-                low = -self.speed if self.dynamics == "reversing_unicycle" else 0.0
-                speed = np.minimum(np.maximum(free, F32(low)), F32(self.speed))
-            heading = v.heading + F32(self.turn_rate) * a[:, 1]
-            cos, sin = (f(torch.from_numpy(heading)).numpy() for f in (torch.cos, torch.sin))
-            np.multiply(speed, cos, out=delta[:, 0])
-            np.multiply(speed, sin, out=delta[:, 1])
-            if self.counters:
-                if self.dynamics == "unicycle":
-                    saturated = np.abs(a) > F32(FLAT)
-                    counts = (saturated[:, 0], saturated[:, 1], np.abs(speed) < F32(0.01 * self.speed))
-                else:
-                    saturated = np.abs(act) >= F32(1.0)
-                    counts = (saturated[:, 0] | (free != speed), saturated[:, 1], speed == 0)
-                np.add(v.flat, np.stack(counts, axis=1), out=v.flat, where=rows)
-            np.copyto(v.heading, heading, where=robots)
-            np.copyto(v.speed, speed, where=robots)
-        pos, blocked = self.collide(v.pos, delta)
-        np.subtract(pos, v.pos, out=v.moved, where=rows)
-        np.copyto(v.pos, pos, where=rows)
-        np.copyto(v.blocked, blocked, where=rows)
-        np.add(v.t, alive, out=v.t)
-
-    def collide(self, pos: np.ndarray, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Axis by axis: move, and stop at the first face of any wall entered (so robots slide along walls).
-
-        Returns the new positions and the part of the move the walls stopped (zero without contact).
-        Only the robots whose move ends within the walls' bounding box are tested wall by wall.
-        """
-        new = pos + delta
-        if not len(self.walls):
-            return new, np.zeros_like(pos)
-        new[:, 1] = pos[:, 1]  # the y move is made after the x move
-        for axis, (lo, hi, o_lo, o_hi) in enumerate(self._faces):  # (n_walls, m) tests: reduced over walls
-            moved = new[:, 1] + delta[:, 1] if axis else new[:, 0]
-            other = new[:, 1 - axis]
-            (b_lo, b_hi), (c_lo, c_hi) = self._box[axis], self._box[1 - axis]
-            near = np.flatnonzero((moved > b_lo) & (moved < b_hi) & (other > c_lo) & (other < c_hi))
-            if axis:
-                new[:, 1] = moved
-            if not len(near):
-                continue
-            m, o = moved[near], other[near]
-            inside = (m > lo) & (m < hi) & (o > o_lo) & (o < o_hi)
-            forward_face = np.where(inside, lo, F32(np.inf)).min(axis=0)
-            backward_face = np.where(inside, hi, F32(-np.inf)).max(axis=0)
-            face = np.where(delta[near, axis] > 0, forward_face, backward_face)
-            new[near, axis] = np.where(inside.any(axis=0), face, m)
-        return new, pos + delta - new
-
-    def reported(self, s: PointState) -> np.ndarray:
-        """The position the robot reports: pressed ``compliance`` × ``blocked`` into a wall it pushes."""
-        return s.arrays.pos + F32(self.compliance) * s.arrays.blocked
-
-    def observation(self, s: PointState, out: np.ndarray | None = None) -> np.ndarray:
-        """What the policy sees (written into ``out`` if given): the unicycle's heading, motion and speed,
-        or the reported position and time; and the target direction on a directional task."""
-        out = np.empty((len(s.t), self.obs_dim), F32) if out is None else out
-        if self.dynamics in UNICYCLES:
-            cos, sin = (f(s.heading).numpy() for f in (torch.cos, torch.sin))
-            v, top = s.arrays, F32(self.speed)
-            m0, m1 = v.moved[:, 0], v.moved[:, 1]
-            np.negative(sin, out=out[:, 0])
-            out[:, 1] = cos
-            np.divide(m0 * cos + m1 * sin, top, out=out[:, 2])
-            np.divide(m1 * cos - m0 * sin, top, out=out[:, 3])
-            np.divide(v.speed, top, out=out[:, 4])
-            used = 5
-        else:
-            out[:, :2] = self.reported(s)
-            np.divide(s.arrays.t.astype(F32), F32(self.max_steps), out=out[:, 2])
-            used = 3
-        if self.directional:
-            out[:, used:] = s.arrays.direction
-        return out
-
-    def fitness(self, s: PointState, reported: np.ndarray | None = None) -> np.ndarray:
-        """The reported position along the episode's direction (``reported``: that position, if known)."""
-        r, d = self.reported(s) if reported is None else reported, s.arrays.direction
-        return r[:, 0] * d[:, 0] + r[:, 1] * d[:, 1]
-
-    def escaped(self, reported: np.ndarray) -> np.ndarray:
-        """Past the front wall's far face."""
-        return reported[:, 0] > F32(self.trap.escape_x)
-
-    def outside(self, reported: np.ndarray) -> np.ndarray:
-        """Away from the trap: not within the U's outline (walls included, so neither inside it nor
-        pinned at one of its walls from within) and farther from the start than the trap's mouth (so a
-        robot that never got going is not counted)."""
-        trap, t = self.trap, self.trap.thickness / 2
-        x, y = reported[:, 0], np.abs(reported[:, 1])
-        within = (x >= F32(trap.opening_x)) & (x <= F32(trap.front_x + t)) & (y <= F32(trap.half_width + t))
-        return ~within & (distance(reported) > F32(trap.opening_x))
-
-    def result_keys(self) -> dict[str, tuple[tuple[int, ...], type]]:
-        """What every step reports, each key's per-robot shape and dtype: observation, fitness, BC (and
-        ``escaped`` with a trap), and with ``diagnostics`` the distance from the start, ``outside`` with a
-        trap and a unicycle's ``SATURATION`` shares so far (they cost step time, so are off unless asked)."""
-        keys = {"observation": ((self.obs_dim,), F32), "fitness": ((), F32), "bc": ((2,), F32)}
-        if self.trap is not None:
-            keys["escaped"] = ((), np.bool_)
-        if self.diagnostics:
-            keys["distance"] = ((), F32)
-            if self.trap is not None:
-                keys["outside"] = ((), np.bool_)
-            keys.update({key: ((), F32) for key in SATURATION[: self.counters]})
-        return keys
+        self._run(s, action, None)
 
     def report(self, s: PointState, out: dict[str, np.ndarray]) -> None:
         """Write what every step reports (``result_keys``) into the arrays ``out``."""
-        bc = out["bc"]
-        np.copyto(bc, self.reported(s))
-        self.observation(s, out["observation"])
-        out["fitness"][:] = self.fitness(s, bc)
-        if self.trap is not None:
-            out["escaped"][:] = self.escaped(bc)
-        if self.diagnostics:
-            out["distance"][:] = distance(bc)
-            if self.trap is not None:
-                out["outside"][:] = self.outside(bc)
-            shares = s.arrays.flat / np.maximum(s.arrays.t, 1).astype(F32)[:, None]
-            for i, key in enumerate(SATURATION[: self.counters]):
-                out[key][:] = shares[:, i]
+        self._run(s, None, out)
+
+    def step(self, s: PointState, action: Tensor, out: dict[str, np.ndarray]) -> None:
+        """``advance`` then ``report``, in one pass over the robots."""
+        self._run(s, action, out)
 
     def results(self, s: PointState) -> dict[str, Tensor]:
         """What every step reports (``result_keys``), as new tensors."""
@@ -381,10 +262,204 @@ class PointWorld:
         self.report(s, out)
         return {key: torch.from_numpy(value) for key, value in out.items()}
 
+    def result_keys(self, every: bool = False) -> dict[str, tuple[tuple[int, ...], type]]:
+        """What every step reports, each key's per-robot shape and dtype: observation, fitness, BC (and
+        ``escaped`` with a trap), and with ``diagnostics`` the distance from the start, ``outside`` with a
+        trap and a unicycle's ``SATURATION`` shares so far (they cost step time, so are off unless asked).
+        ``every``: all the keys any world reports, in ``_step_robots``'s order."""
+        trap, diagnosed = every or self.trap is not None, every or self.diagnostics
+        keys = {"observation": ((self.obs_dim,), F32), "fitness": ((), F32), "bc": ((2,), F32)}
+        if trap:
+            keys["escaped"] = ((), np.bool_)
+        if diagnosed:
+            keys["distance"] = ((), F32)
+            if trap:
+                keys["outside"] = ((), np.bool_)
+            keys.update({key: ((), F32) for key in SATURATION[: len(SATURATION) if every else self.counters]})
+        return keys
 
-def distance(position: np.ndarray) -> np.ndarray:
-    """The distance from the start (torch's norm kernel, as the state's numbers always had it)."""
-    return torch.linalg.vector_norm(torch.from_numpy(position), dim=1).numpy()
+    def _run(self, s: PointState, action: Tensor | None, out: dict[str, np.ndarray] | None) -> None:
+        views, out = s.arrays, _NOTHING if out is None else out
+        if self._bound is None or self._bound[0] is not views or self._bound[1] is not out:
+            self._bound = (views, out, self._arguments(views, out))  # the arrays of this state and this out
+        act = _NONE_2 if action is None else action.detach().numpy()
+        if act.dtype != F32 or not act.flags.c_contiguous:
+            act = np.ascontiguousarray(act, F32)
+        state, rest = self._bound[2]
+        _step_robots(*state, act, *rest)
+
+    def _arguments(self, v: SimpleNamespace, out: dict[str, np.ndarray]) -> tuple[tuple, tuple]:
+        """``_step_robots``'s arguments before the actions and after them; an empty array for each
+        result ``out`` does not ask for."""
+        state = (v.pos, v.blocked, v.heading, v.speed, v.moved, v.t, v.direction, v.flat)
+        results = [
+            out.get(key, _NO if dtype is np.bool_ else np.zeros((0, *shape), F32))
+            for key, (shape, dtype) in self.result_keys(every=True).items()
+        ]
+        return state, (self._walls, self._constants, self._code, self.max_steps, self.directional, *results)
+
+    def collide(self, pos: np.ndarray, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Axis by axis: move, and stop at the first face of any wall entered (so robots slide along walls).
+        Returns the new positions and the part of the move the walls stopped (zero without contact)."""
+        new, blocked = np.empty_like(pos), np.empty_like(pos)
+        for r in range(len(pos)):
+            new[r] = _collide(pos[r, 0], pos[r, 1], delta[r, 0], delta[r, 1], self._walls)
+        np.subtract(pos + delta, new, out=blocked)
+        return new, blocked
+
+    def outside(self, reported: np.ndarray) -> np.ndarray:
+        """Away from the trap: not within the U's outline (walls included, so neither inside it nor
+        pinned at one of its walls from within) and farther from the start than the trap's mouth (so a
+        robot that never got going is not counted)."""
+        c = self._constants
+        return np.array(
+            [_outside(x, y, c[_OPEN_X], c[_FRONT_FAR], c[_HALF_FAR]) for x, y in reported.astype(F32)]
+        )
+
+
+# The robots' constants, in float32 as the state, in the order ``_step_robots`` reads them.
+_SPEED, _ACCEL, _TURN, _LOW, _COMPLIANCE, _ESCAPE_X, _OPEN_X, _FRONT_FAR, _HALF_FAR, _FLAT, _REST = range(11)
+_VELOCITY = DYNAMICS.index("velocity")
+_UNICYCLE = DYNAMICS.index("unicycle")
+_NONE_2, _NO = np.zeros((0, 2), F32), np.zeros(0, np.bool_)  # no actions (report only); a flag not asked for
+_NOTHING: dict[str, np.ndarray] = {}  # no results (advance only)
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _clip(x: float, lo: float, hi: float) -> float:
+    """x within [lo, hi], NaN kept (as numpy's minimum and maximum keep it)."""
+    if x != x:
+        return x
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _collide(px, py, dx, dy, walls):  # float32 scalars and (n_walls, 4) boxes: numba types them
+    """The position after the move (dx, dy) from (px, py): first along x, stopped at the first face of a
+    wall [x_lo, x_hi, y_lo, y_hi] entered, then along y from there, likewise."""
+    nx, ny = px + dx, py + dy
+    for axis in range(2):
+        m, o = (nx, py) if axis == 0 else (ny, nx)
+        forward, backward, entered = np.float32(np.inf), np.float32(-np.inf), False
+        for w in range(walls.shape[0]):
+            lo, hi, o_lo, o_hi = (
+                walls[w, 2 * axis],
+                walls[w, 2 * axis + 1],
+                walls[w, 2 - 2 * axis],
+                walls[w, 3 - 2 * axis],
+            )
+            if m > lo and m < hi and o > o_lo and o < o_hi:
+                entered = True
+                forward, backward = min(forward, lo), max(backward, hi)
+        if entered:
+            face = forward if (dx if axis == 0 else dy) > 0 else backward
+            if axis == 0:
+                nx = face
+            else:
+                ny = face
+    return nx, ny
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _outside(x, y, open_x, front_far, half_far):
+    """``PointWorld.outside`` for one reported position (x, y), with the trap's outline."""
+    within = x >= open_x and x <= front_far and abs(y) <= half_far
+    return (not within) and np.float32(math.sqrt(x * x + y * y)) > open_x
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _step_robots(
+    pos,
+    blocked,
+    heading,
+    speed,
+    moved,
+    t,
+    direction,
+    flat,
+    act,
+    walls,
+    c,
+    dynamics,
+    max_steps,
+    directional,
+    obs,
+    fitness,
+    bc,
+    escaped,
+    distance,
+    outside,
+    throttle_saturated,
+    steer_saturated,
+    at_rest,
+):
+    """``PointWorld``'s step, robot by robot, in float32: with actions ``act`` (none: report only) each
+    robot whose episode goes on drives, collides and counts its saturated controls; then, where asked
+    (non-empty arrays), what it reports. The unicycles compute the heading's cos and sin once a step."""
+    one, zero = np.float32(1.0), np.float32(0.0)
+    top = c[_SPEED]
+    for r in range(pos.shape[0]):
+        cos_h, sin_h, known = zero, zero, False
+        if act.shape[0] and t[r] < max_steps:
+            ax, ay = act[r, 0], act[r, 1]
+            px, py = pos[r, 0], pos[r, 1]
+            if dynamics == _VELOCITY:
+                norm = np.float32(math.sqrt(ax * ax + ay * ay))
+                scale = norm if norm > one or norm != norm else one
+                dx, dy = top * ax / scale, top * ay / scale
+            else:
+                v = speed[r]
+                if dynamics == _UNICYCLE:
+                    a0, a1 = np.float32(math.tanh(ax)), np.float32(math.tanh(ay))
+                    sp = v + c[_ACCEL] * (a0 - v / top)
+                    sat0, sat1, rest = abs(a0) > c[_FLAT], abs(a1) > c[_FLAT], abs(sp) < c[_REST]
+                else:  # clamped (no reverse) or reversing: hard limits
+                    a0, a1 = _clip(ax, -one, one), _clip(ay, -one, one)
+                    free = v + c[_ACCEL] * a0
+                    sp = _clip(free, c[_LOW], top)
+                    sat0, sat1, rest = abs(ax) >= one or free != sp, abs(ay) >= one, sp == zero
+                h = heading[r] + c[_TURN] * a1
+                cos_h, sin_h, known = np.float32(math.cos(h)), np.float32(math.sin(h)), True
+                dx, dy = sp * cos_h, sp * sin_h
+                if flat.shape[1]:
+                    flat[r, 0] += one if sat0 else zero
+                    flat[r, 1] += one if sat1 else zero
+                    flat[r, 2] += one if rest else zero
+                heading[r], speed[r] = h, sp
+            nx, ny = _collide(px, py, dx, dy, walls)
+            moved[r, 0], moved[r, 1] = nx - px, ny - py
+            blocked[r, 0], blocked[r, 1] = px + dx - nx, py + dy - ny
+            pos[r, 0], pos[r, 1] = nx, ny
+            t[r] += 1
+        if not obs.shape[0]:
+            continue
+        rx, ry = pos[r, 0] + c[_COMPLIANCE] * blocked[r, 0], pos[r, 1] + c[_COMPLIANCE] * blocked[r, 1]
+        bc[r, 0], bc[r, 1] = rx, ry
+        if dynamics == _VELOCITY:
+            obs[r, 0], obs[r, 1], obs[r, 2] = rx, ry, np.float32(t[r]) / np.float32(max_steps)
+            used = 3
+        else:
+            if not known:
+                cos_h, sin_h = np.float32(math.cos(heading[r])), np.float32(math.sin(heading[r]))
+            m0, m1 = moved[r, 0], moved[r, 1]
+            obs[r, 0], obs[r, 1] = -sin_h, cos_h
+            obs[r, 2], obs[r, 3] = (m0 * cos_h + m1 * sin_h) / top, (m1 * cos_h - m0 * sin_h) / top
+            obs[r, 4] = speed[r] / top
+            used = 5
+        if directional:
+            obs[r, used], obs[r, used + 1] = direction[r, 0], direction[r, 1]
+        fitness[r] = rx * direction[r, 0] + ry * direction[r, 1]
+        if escaped.shape[0]:
+            escaped[r] = rx > c[_ESCAPE_X]
+        if distance.shape[0]:
+            distance[r] = np.float32(math.sqrt(rx * rx + ry * ry))
+        if outside.shape[0]:
+            outside[r] = _outside(rx, ry, c[_OPEN_X], c[_FRONT_FAR], c[_HALF_FAR])
+        if throttle_saturated.shape[0]:
+            steps = np.float32(max(t[r], 1))
+            throttle_saturated[r] = flat[r, 0] / steps
+            steer_saturated[r] = flat[r, 1] / steps
+            at_rest[r] = flat[r, 2] / steps
 
 
 class PointEnv(EnvBase):
@@ -450,8 +525,8 @@ class PointEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         before = self._results["fitness"].copy()
-        self.world.advance(self._state, tensordict["action"])
-        self._report()
+        self.world.step(self._state, tensordict["action"], self._results)
+        np.greater_equal(self._state.arrays.t[:, None], self.world.max_steps, out=self._done)
         np.subtract(self._results["fitness"], before, out=self._reward[:, 0])
         return self._outputs if self.reuse_outputs else self._outputs.clone()
 
@@ -478,6 +553,7 @@ class PointGymEnv(gym.Env):
 
     def _observe(self) -> tuple[np.ndarray, dict]:
         res = {k: v[0].numpy()[()] for k, v in self.world.results(self._state).items()}  # scalars as numpy's
+        self._fitness = float(res["fitness"])
         return res.pop("observation"), res
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -487,7 +563,7 @@ class PointGymEnv(gym.Env):
         return self._observe()
 
     def step(self, action):
-        before = float(self.world.fitness(self._state)[0])
+        before = self._fitness
         self.world.advance(self._state, torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, -1))
         obs, info = self._observe()
         truncated = bool(self._state.t[0] >= self.world.max_steps)

@@ -166,7 +166,7 @@ def centre_actions(run: Run, dynamics: str | None = None) -> dict:
     mean, std = norm.frozen()
     s, actions = at_start(world, 1), []
     for _ in range(world.max_steps):
-        action = policy(norm.normalize(torch.from_numpy(world.observation(s)), mean, std))[0].clone()
+        action = policy(norm.normalize(world.results(s)["observation"], mean, std))[0].clone()
         actions.append(action)
         world.advance(s, action[None])
     a = torch.stack(actions).double()
@@ -174,7 +174,7 @@ def centre_actions(run: Run, dynamics: str | None = None) -> dict:
         "first_action": a[0].tolist(),
         "throttle_at_or_below_zero": float((a[:, 0] <= 0).double().mean()),
         "steer_beyond_one": float((a[:, 1].abs() >= 1).double().mean()),
-        "final_position": world.reported(s)[0].tolist(),
+        "final_position": world.results(s)["bc"][0].tolist(),
     }
 
 

@@ -23,7 +23,7 @@ from PIL import Image
 
 import envs  # noqa: F401  (registers the gymnasium ids)
 from qe.evaluation.obs_norm import ObsNormalizer
-from qe.evaluation.policy import MLPPolicy, one_blas_thread
+from qe.evaluation.policy import MLPPolicy
 from qe.run.outputs import check_format
 
 from .trust import UntrustedConfig, plain
@@ -99,15 +99,14 @@ def render_policy(
     mean, std = norm.frozen()
     obs, info = env.reset(seed=seed)
     frames = [env.render()]
-    with one_blas_thread():
-        for t in range(max_steps):
-            o = norm.normalize(torch.as_tensor(obs, dtype=torch.float32)[None], mean, std)
-            action = policy(o)[0].numpy().copy()
-            obs, _, terminated, truncated, info = env.step(action)
-            if (t + 1) % frame_every == 0:
-                frames.append(env.render())
-            if terminated or truncated:
-                break
+    for t in range(max_steps):
+        o = norm.normalize(torch.as_tensor(obs, dtype=torch.float32)[None], mean, std)
+        action = policy(o)[0].numpy().copy()
+        obs, _, terminated, truncated, info = env.step(action)
+        if (t + 1) % frame_every == 0:
+            frames.append(env.render())
+        if terminated or truncated:
+            break
     frames.append(env.render())
     env.close()
     images = [Image.fromarray(np.asarray(f)) for f in frames]

@@ -3,10 +3,10 @@
 In one run, on the default job's task (the deceptive point robot, QE-ES, P = 1,000 and 5 centre episodes,
 ``env.task.batch_size`` robots a worker): (1) real training generations with 1 and 2 workers, as
 robot-steps/s and seconds per generation over the generations after the first (a process's warm-up);
-(2) the bare world on the same batch: ``PointWorld.advance`` and ``report`` on K robots driven by fixed
+(2) the bare world on the same batch: ``PointWorld.step`` (advance and report) on K robots driven by fixed
 random actions, no policy and no loop; (3) the bare batched forward of K policies of the default shapes:
-``BoundPolicy.step`` (what the loop runs, numpy's stacked ``matmul``), torch's ``baddbmm`` on the same
-weights, and, as the memory-bandwidth floor, one pass reading every weight (a column sum of the K
+``BoundPolicy.step`` (what the loop runs, one compiled pass over the weights), torch's ``baddbmm`` on the
+same weights, and, as the memory-bandwidth floor, one pass reading every weight (a column sum of the K
 parameter vectors). Then what each part costs per step of K robots: the world, the policy, and the rest
 (the loop, the TorchRL env around the world and the generation's update spread over its steps); and the
 start-up, in fresh processes as a user starts them: ``python train.py --help``, and a 2-worker run's time
@@ -33,7 +33,7 @@ import torch
 from hydra import compose, initialize_config_module
 from hydra.utils import instantiate
 
-from qe.evaluation.policy import MLPPolicy, one_blas_thread
+from qe.evaluation.policy import MLPPolicy
 from qe.run.launch import train
 
 
@@ -92,8 +92,7 @@ def parts(k: int) -> tuple[Callable[[], None], dict[str, Callable[[], None]]]:
         i = next(counter)
         if i % world.max_steps == 0:
             state.restart(np.ones(k, dtype=bool), world.directions(torch.zeros(k, dtype=torch.int64)))
-        world.advance(state, actions[i % len(actions)])
-        world.report(state, out)
+        world.step(state, actions[i % len(actions)], out)
 
     p = cfg.env.task.policy
     policy = MLPPolicy(world.obs_dim, world.act_dim, list(p.hidden), p.activation, p.output_init_scale)
@@ -142,17 +141,16 @@ def main(argv: list[str] | None = None) -> dict:
     train_best = {w: {"steps_per_s": 0.0} for w in args.workers}
     start = {"help_s": float("inf"), "workers_ready_s": float("inf")}
     us = {"world": float("inf"), **{name: float("inf") for name in forwards}}
-    with one_blas_thread():
-        for _ in range(args.rounds):
-            for w in args.workers:
-                run = training_rate(w, args.generations, extra)
-                if run["steps_per_s"] > train_best[w]["steps_per_s"]:
-                    train_best[w] = run
-            fresh = start_up(extra)
-            start = {key: min(value, fresh[key]) for key, value in start.items()}
-            us["world"] = min(us["world"], best_us(world_step, args.steps))
-            for name, fn in forwards.items():
-                us[name] = min(us[name], best_us(fn, args.steps))
+    for _ in range(args.rounds):
+        for w in args.workers:
+            run = training_rate(w, args.generations, extra)
+            if run["steps_per_s"] > train_best[w]["steps_per_s"]:
+                train_best[w] = run
+        fresh = start_up(extra)
+        start = {key: min(value, fresh[key]) for key, value in start.items()}
+        us["world"] = min(us["world"], best_us(world_step, args.steps))
+        for name, fn in forwards.items():
+            us[name] = min(us[name], best_us(fn, args.steps))
     result = {"batch": k}
     for w, run in train_best.items():
         result[f"train_{w}w_robot_steps_per_s"] = round(run["steps_per_s"], 1)

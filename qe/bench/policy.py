@@ -1,13 +1,14 @@
 """The policy's cost per env step, beside the physics and alone: ``python -m qe.bench policy``.
 
-For the paper's 2 × 256 tanh Ant and Humanoid policies and K slots, three forms of the same K networks:
-``BoundPolicy.step`` (what the rollout loop runs: numpy's stacked ``matmul`` of K row vectors by K
-matrices stored in × out), torch's batched ``baddbmm`` on the same in × out weights (the loop's form
-before), and ``baddbmm`` on weights stored out × in (``torch.nn.Linear``'s layout, matrix × column
-vector). Each is timed alone and between the steps of a real PyBullet world (one policy call, then K
-env steps of uniform random actions, as the loop interleaves them), where what counts is the time it
-adds to the bare physics: the policy and the physics evict each other's working sets from the core's
-caches. Best of ``--rounds`` interleaved rounds, µs per env step; a table, then one JSON line.
+For the paper's 2 × 256 tanh Ant and Humanoid policies and K slots, four forms of the same K networks:
+``BoundPolicy.step`` (what the rollout loop runs: one compiled pass over the K slots' weights stored
+in × out), numpy's stacked ``matmul`` of K row vectors by the same K matrices (one BLAS product per slot;
+the loop's form before), torch's batched ``baddbmm`` on the same in × out weights (the form before that),
+and ``baddbmm`` on weights stored out × in (``torch.nn.Linear``'s layout, matrix × column vector).
+Each is timed alone and between the steps of a real PyBullet world (one policy call, then K env steps of
+uniform random actions, as the loop interleaves them), where what counts is the time it adds to the bare
+physics: the policy and the physics evict each other's working sets from the core's caches. Best of
+``--rounds`` interleaved rounds, µs per env step; a table, then one JSON line.
 """
 
 from __future__ import annotations
@@ -18,26 +19,41 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import threadpoolctl
 import torch
 
 from envs.bullet import WalkerEnv
-from qe.evaluation.policy import MLPPolicy, one_blas_thread
+from qe.evaluation.policy import ACTIVATIONS, MLPPolicy
 
 ROBOTS = ("ant", "humanoid")
 
 
-def torch_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> dict[str, Callable[[], None]]:
-    """The batched torch forms on preallocated buffers: in × out (``baddbmm`` of row vectors) and
-    out × in (``baddbmm`` of the transposed weights, made contiguous, on column vectors)."""
+def other_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> dict[str, Callable[[], None]]:
+    """The forms to compare on preallocated buffers: numpy's stacked ``matmul`` (in × out, row vectors),
+    and torch's batched ``baddbmm`` in × out (row vectors) and out × in (the transposed weights, made
+    contiguous, on column vectors)."""
     k = params.shape[0]
     last = len(policy.layers) - 1
-    in_out, out_in = [], []
+    in_out, out_in, stacked = [], [], []
     for w_off, n_in, n_out, b_off in policy.layers:
         w = params[:, w_off:b_off].reshape(k, n_in, n_out)
         b = params[:, b_off : b_off + n_out]
         in_out.append((w, b.reshape(k, 1, n_out), torch.empty(k, 1, n_out)))
         transposed = w.transpose(1, 2).contiguous()
         out_in.append((transposed, b.reshape(k, n_out, 1).clone(), torch.empty(k, n_out, 1)))
+        stacked.append(
+            (w.numpy().copy(), b.reshape(k, 1, n_out).numpy().copy(), np.zeros((k, 1, n_out), np.float32))
+        )
+    row, tanh = obs.reshape(k, 1, -1).numpy().copy(), ACTIVATIONS["tanh"]
+
+    def matmul() -> None:
+        h = row
+        for i, (w, b, out) in enumerate(stacked):
+            np.matmul(h, w, out=out)
+            np.add(out, b, out=out)
+            if i < last:
+                tanh(out, out=out)
+            h = out
 
     def run(layers: list, h: torch.Tensor, rows: bool) -> None:
         for i, (w, b, out) in enumerate(layers):
@@ -50,6 +66,7 @@ def torch_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> d
             h = out
 
     return {
+        "matmul": matmul,
         "torch": lambda: run(in_out, obs.reshape(k, 1, -1), True),
         "out_in": lambda: run(out_in, obs.reshape(k, -1, 1), False),
     }
@@ -98,7 +115,8 @@ def main(argv: list[str] | None = None) -> dict:
     k = args.slots
     result: dict[str, float] = {}
     print(f"µs per env step, K={k}: alone / added beside the physics")
-    print(f"{'policy':10s} {'physics':>8s} {'numpy (loop)':>16s} {'torch in×out':>16s} {'torch out×in':>16s}")
+    heads = ("compiled (loop)", "numpy matmul", "torch in×out", "torch out×in")
+    print(f"{'policy':10s} {'physics':>8s} " + " ".join(f"{h:>16s}" for h in heads))
     for robot in ROBOTS:
         world = WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
         obs_dim, act_dim = world.observation_space.shape[0], world.action_space.shape[0]
@@ -109,8 +127,8 @@ def main(argv: list[str] | None = None) -> dict:
         bound = policy.bind(k)
         bound.load(np.arange(k), params)
         bound.input[...] = obs.numpy()
-        forms = {"numpy": bound.step, **torch_forms(policy, params, obs)}
-        with one_blas_thread():
+        forms = {"bound": bound.step, **other_forms(policy, params, obs)}
+        with threadpoolctl.threadpool_limits(1, user_api="blas"):  # one core per worker, as in training
             figures = per_step_us(world, forms, k, args.steps, args.rounds)
         world.close()
         cells = [f"{figures[f'{n}_us']:6.1f} / {figures[f'{n}_beside_us']:6.1f}" for n in forms]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numba
 import numpy as np
-import threadpoolctl
 import torch
 from torch import Tensor
 
@@ -68,8 +68,7 @@ class MLPPolicy:
         computed as the rollout loop computes them (``BoundPolicy``), bit for bit."""
         bound = self.bind(params.shape[0], params.dtype)
         bound.load(np.arange(params.shape[0]), params)
-        with one_blas_thread():
-            return bound(obs).clone()
+        return bound(obs).clone()
 
     __call__ = forward
 
@@ -82,29 +81,25 @@ class BoundPolicy:
     """K policies for the rollout loop's every step: each slot holds one parameter vector (``load``).
 
     ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
-    ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one stacked numpy ``matmul`` of K
-    row vectors by K matrices (in C, one BLAS vector × matrix product per slot), one bias add and one
-    in-place activation, on buffers made once: it adds less to an env step than torch's batched
-    ``baddbmm`` on the same weights, whose per-op dispatch runs far more code, and it is faster alone too,
-    at any K (``python -m qe.bench policy`` measures both).
-    Every slot is computed alike whatever K: the same product per slot, each slot's weights starting on
-    a 64-byte boundary (BLAS kernels may treat a misaligned head with other code), on one BLAS thread
-    (``one_blas_thread``; a threaded product splits the work by thread count). Measured here, neither
-    alignment nor threads change OpenBLAS's bits; nothing promises it elsewhere.
+    ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one compiled pass over the K slots'
+    weights (``affine``: each weight read once, in memory order), one in-place activation (numpy's), on
+    buffers made once: far less per step than a BLAS product per slot or torch's batched ``baddbmm``
+    for the point robot's 503 small networks, and alike for one large one (``python -m qe.bench policy``
+    measures them). Each output is summed over the inputs in their order, in the dtype, with no fused
+    multiply-add, whatever the CPU: the same bits on every machine and for every K.
     """
 
     def __init__(self, policy: MLPPolicy, slots: int, dtype: torch.dtype = torch.float32) -> None:
         np_dtype = torch.empty(0, dtype=dtype).numpy().dtype
         self.policy, self.slots = policy, int(slots)
         k = self.slots
-        self._input = np.zeros((k, 1, policy.obs_dim), np_dtype)
-        self.input = self._input.reshape(k, policy.obs_dim)
-        # per layer: W (K, in, out), b (K, 1, out), the layer's output (K, 1, out)
+        self.input = np.zeros((k, policy.obs_dim), np_dtype)
+        # per layer: W (K, in, out), b (K, out), the layer's output (K, out)
         self._layers = [
-            (stacked(k, n_in, n_out, np_dtype), *(np.zeros((k, 1, n_out), np_dtype) for _ in range(2)))
+            (np.zeros((k, n_in, n_out), np_dtype), *(np.zeros((k, n_out), np_dtype) for _ in range(2)))
             for _, n_in, n_out, _ in policy.layers
         ]
-        self.actions = torch.from_numpy(self._layers[-1][2].reshape(k, policy.act_dim))
+        self.actions = torch.from_numpy(self._layers[-1][2])
         self._act = ACTIVATIONS[policy.activation]
 
     def load(self, slots: np.ndarray, params: Tensor) -> None:
@@ -113,15 +108,14 @@ class BoundPolicy:
         n = len(flat)
         for (w_off, n_in, n_out, b_off), (w, b, _) in zip(self.policy.layers, self._layers, strict=True):
             w[slots] = flat[:, w_off:b_off].reshape(n, n_in, n_out)
-            b[slots, 0] = flat[:, b_off : b_off + n_out]
+            b[slots] = flat[:, b_off : b_off + n_out]
 
     def step(self) -> Tensor:
         """Actions (K, act_dim) for the observations in ``input``."""
-        h = self._input
+        h = self.input
         last = len(self._layers) - 1
         for i, (w, b, out) in enumerate(self._layers):
-            np.matmul(h, w, out=out)
-            np.add(out, b, out=out)
+            affine(h, w, b, out)
             if i < last:
                 self._act(out, out=out)
             h = out
@@ -133,28 +127,19 @@ class BoundPolicy:
         return self.step()
 
 
-def stacked(slots: int, rows: int, cols: int, dtype: np.dtype) -> np.ndarray:
-    """A zeroed (slots, rows, cols) array whose every slot's matrix starts on a 64-byte boundary."""
-    size, itemsize = rows * cols, np.dtype(dtype).itemsize
-    stride = -(-size * itemsize // 64) * 64 // itemsize
-    return aligned((slots, stride), dtype)[:, :size].reshape(slots, rows, cols)  # a view: splits an axis
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """out[k] = x[k] @ w[k] + b[k] for every slot k: x (K, in), w (K, in, out), b and out (K, out).
 
-
-def aligned(shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:
-    """A zeroed C-contiguous array whose data starts on a 64-byte boundary."""
-    size = int(np.prod(shape)) * np.dtype(dtype).itemsize
-    raw = np.zeros(size + 64, np.uint8)
-    start = -raw.ctypes.data % 64
-    return raw[start : start + size].view(dtype).reshape(shape)
-
-
-_BLAS = None
-
-
-def one_blas_thread():
-    """A context in which numpy's BLAS runs on one thread (``BoundPolicy``'s products need it to give
-    the same bits whatever the machine's cores; one worker per core wants it anyway)."""
-    global _BLAS
-    if _BLAS is None:
-        _BLAS = threadpoolctl.ThreadpoolController()
-    return _BLAS.limit(limits=1, user_api="blas")
+    Each output accumulates x[k, i] · w[k, i, j] for i = 0, 1, … in the arrays' dtype, then adds the bias:
+    the summation order is fixed (the compiler vectorises across outputs, never across the sum), so the
+    result does not depend on the CPU's vector width or on K."""
+    for k in range(w.shape[0]):
+        o, xk, wk = out[k], x[k], w[k]
+        o[:] = 0
+        for i in range(w.shape[1]):
+            xi, wi = xk[i], wk[i]
+            for j in range(w.shape[2]):
+                o[j] += xi * wi[j]
+        for j in range(w.shape[2]):
+            o[j] += b[k, j]

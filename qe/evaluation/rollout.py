@@ -20,7 +20,7 @@ from torchrl.envs import EnvBase
 
 from qe import stopping
 
-from .policy import MLPPolicy, one_blas_thread
+from .policy import MLPPolicy
 from .records import EMPTY, EpisodeError, Evaluation, Jobs, SlotError
 
 RESULT_KEYS = ("fitness", "bc")
@@ -179,18 +179,16 @@ class EpisodeStream:
         return self.seen[1]
 
     def run(self) -> Evaluation:
-        """Every job's episode, each slot's policy the BLAS products of one thread (the same bits
-        whatever the cores)."""
+        """Every job's episode."""
         if not len(self.fill(np.arange(self.k))):
             return EMPTY
         if self.reuse is not None:
             self.env.reuse_outputs = True
-        with one_blas_thread():
-            try:
-                self.loop()
-            finally:
-                if self.reuse is not None:
-                    self.env.reuse_outputs = self.reuse
+        try:
+            self.loop()
+        finally:
+            if self.reuse is not None:
+                self.env.reuse_outputs = self.reuse
         return self.result()
 
     def loop(self) -> None:

@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
-import threadpoolctl
 import torch
 
-from qe.evaluation.policy import MLPPolicy, aligned, stacked
+from qe.evaluation.policy import MLPPolicy, affine
 
 
 @pytest.mark.parametrize(
@@ -63,9 +62,8 @@ SHAPES = [(28, 8, (256, 256)), (44, 17, (256, 256)), (5, 3, (7, 9))]
 
 
 @pytest.mark.parametrize("obs_dim, act_dim, hidden", SHAPES)
-def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count_or_blas_threads(obs_dim, act_dim, hidden):
-    """The paper's 2 × 256 networks (and one whose slots need padding to align): episodes must not depend
-    on K, the slot or the machine's cores."""
+def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count(obs_dim, act_dim, hidden):
+    """The paper's 2 × 256 networks (and a small one): episodes must not depend on K or the slot."""
     pol = MLPPolicy(obs_dim, act_dim, hidden=hidden, activation="tanh", output_init_scale=1.0)
     theta = pol.init_params(torch.Generator().manual_seed(0))
     obs = torch.randn(obs_dim, generator=torch.Generator().manual_seed(1))
@@ -77,18 +75,19 @@ def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count_or_blas_thre
             params[slot] = theta
             observations = torch.randn(k, obs_dim)
             observations[slot] = obs
-            with threadpoolctl.threadpool_limits(2, user_api="blas"):  # forward holds BLAS to one thread
-                assert torch.equal(pol(params, observations)[slot], alone)
+            assert torch.equal(pol(params, observations)[slot], alone)
 
 
-def test_aligned_buffers_start_on_64_bytes():
-    for shape in [(1,), (7,), (28, 256), (3, 17)]:
-        array = aligned(shape, np.dtype(np.float32))
-        assert array.shape == shape and array.flags.c_contiguous and array.ctypes.data % 64 == 0
-        assert not array.any()
-    for rows, cols in [(5, 3), (28, 256), (256, 17)]:
-        matrices = stacked(4, rows, cols, np.dtype(np.float32))
-        assert matrices.shape == (4, rows, cols) and not matrices.any()
-        assert all(matrices[slot].ctypes.data % 64 == 0 for slot in range(4))
-        matrices[1] = 1.0  # a view: writing a slot leaves the others as they were
-        assert matrices[1].all() and not matrices[0].any() and not matrices[2].any()
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("k, n_in, n_out", [(503, 5, 32), (3, 32, 32), (1, 256, 17), (2, 7, 1)])
+def test_affine_sums_in_input_order_with_no_fused_multiply_add(dtype, k, n_in, n_out):
+    """The documented order, bit for bit: numpy's separate multiplies and adds, input by input, then the
+    bias (a fused multiply-add or a sum reordered for the vector width changes the last bits)."""
+    rng = np.random.default_rng(n_in)
+    x, w, b = (rng.standard_normal(shape).astype(dtype) for shape in ((k, n_in), (k, n_in, n_out), (k, n_out)))
+    out = np.full((k, n_out), np.nan, dtype)
+    affine(x, w, b, out)
+    expected = np.zeros((k, n_out), dtype)
+    for i in range(n_in):
+        expected = expected + x[:, i, None] * w[:, i, :]
+    assert np.array_equal(out, expected + b)

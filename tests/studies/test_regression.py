@@ -7,15 +7,15 @@ generation past it), while QE-ES got a majority past the wall in every seed, in 
 robots), one test per seed so that the suite's processes share them, with ``portable=true``: the AVX2
 kernels, so the same numbers on any x86-64 machine with AVX2 (the study ran with one machine's native
 kernels; a second machine's gave QE-ES seed 1 another path). Measured at generation 29 under
-``portable=true`` (on an AMD EPYC without AVX-512), asserted with a margin of 2.5× or more:
+``portable=true`` (on an AMD EPYC without AVX-512), with the compiled world and policy products (numba:
+the C library's cos and sin, sums in input order), asserted with a margin of 2.5× or more:
 
 - ES, seeds 0–2: largest escaped fraction 0.002, 0, 0.001 (asserted ≤ 0.01); population mean fitness
-  5.450 in each (pinned at the wall; asserted ≥ 5.4); evolvability 0.019, 0.033, 0.024 (asserted ≤ 0.2):
+  5.450 in each (pinned at the wall; asserted ≥ 5.4); evolvability 0.020, 0.033, 0.024 (asserted ≤ 0.2):
   the study's numbers to the digits given.
-- QE-ES, seeds 0–2: largest escaped fraction within 30 generations 0.686, 0.997, 0.799, first above a
-  quarter at generations 14, 12 and 8 (asserted ≥ 0.25); evolvability 781, 15, 538, that is 40,298×, 445×
-  and 22,196× ES's of the same seed (asserted ≥ 100×; seed 1's population is 99.7% past the wall by then,
-  gathered there, so its spread is small).
+- QE-ES, seeds 0–2: largest escaped fraction within 30 generations 0.760, 0.951, 0.799, first above a
+  quarter at generations 13, 12 and 8 (asserted ≥ 0.25); evolvability 634, 300, 549, that is 32,511×,
+  9,105× and 22,642× ES's of the same seed (asserted ≥ 100×).
 """
 
 import json
