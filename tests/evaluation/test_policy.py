@@ -84,7 +84,9 @@ def test_affine_sums_in_input_order_with_no_fused_multiply_add(dtype, k, n_in, n
     """The documented order, bit for bit: numpy's separate multiplies and adds, input by input, then the
     bias (a fused multiply-add or a sum reordered for the vector width changes the last bits)."""
     rng = np.random.default_rng(n_in)
-    x, w, b = (rng.standard_normal(shape).astype(dtype) for shape in ((k, n_in), (k, n_in, n_out), (k, n_out)))
+    x, w, b = (
+        rng.standard_normal(shape).astype(dtype) for shape in ((k, n_in), (k, n_in, n_out), (k, n_out))
+    )
     out = np.full((k, n_out), np.nan, dtype)
     affine(x, w, b, out)
     expected = np.zeros((k, n_out), dtype)
