@@ -1,13 +1,14 @@
 """``portable=true``: the same bits on any x86-64 machine with AVX2, by pinning what picks CPU kernels.
 
 A seeded run is bit-identical for any number of workers on one machine, but not across CPUs: OpenBLAS
-(numpy's BLAS, the policies' products), numpy's and torch's vectorised loops, MKL and oneDNN each pick
-their kernels by the CPU they find, and other kernels round differently. Pinned to the AVX2 kernels,
-every x86-64 machine with AVX2 and FMA (Intel since Haswell, AMD since Zen) computes as an AVX2 machine
-does. The libraries read these settings when they load, so the process starts again with them set
-(``reexec``) before anything is imported; the workers it starts inherit them. Every variable is pinned,
-whatever the environment held: a run started with ``OPENBLAS_CORETYPE`` set to another kernel gives
-the same numbers.
+(numpy's BLAS), numpy's and torch's vectorised loops (the policies' tanh, the update's products), MKL and
+oneDNN each pick their kernels by the CPU they find, and other kernels round differently (the compiled
+parts, the policies' products and the point robot's world, sum in a fixed order whatever the CPU).
+Pinned to the AVX2 kernels, every x86-64 machine with AVX2 and FMA (Intel since Haswell, AMD since Zen)
+computes as an AVX2 machine does. The libraries read these settings when they load, so the process starts
+again with them set (``reexec``) before anything is imported; the workers it starts inherit them. Every
+variable is pinned, whatever the environment held: a run started with ``OPENBLAS_CORETYPE`` set to another
+kernel gives the same numbers.
 """
 
 from __future__ import annotations

@@ -141,3 +141,34 @@ def test_every_return_of_a_real_run_is_diagnosed_in_one_pass(tiny_study):
     assert [(x["peak"], x["fall"]) for x in lines] == [(1, 2)]
     table = fall_back.returns_table(lines)
     assert table["returns"] == 1 and table["with mixed fall generations"] == 0  # no robot there got out
+
+
+def saturation_run(tmp_path, all_saturated, saturated):
+    shares = enumerate(zip(all_saturated, saturated, strict=True))
+    rows = [{"generation": g, "all_saturated_mean": a, "saturated_mean": s, "identical_bc_share": 0.0,
+             "evolvability": 1.0 + g, "fitness_mean": 0.5} for g, (a, s) in shares]  # fmt: skip
+    config = {"seed": 3, "objective": {"name": "es", "label": "ES"}, "env": {"name": "deceptive_ant"}}
+    return Run(tmp_path, config, rows)
+
+
+def test_the_saturation_study_finds_each_runs_largest_share_and_whether_the_prediction_held(tmp_path):
+    from docs.studies import saturation
+
+    summary = saturation.run_summary(saturation_run(tmp_path, [0.0, 0.02, 0.005], [0.0, 0.3, 0.2]))
+    assert summary["all_saturated_max"] == 0.02 and summary["all_saturated_max_generation"] == 1
+    assert (summary["saturated_first"], summary["saturated_last"], summary["saturated_max"]) == (
+        0.0,
+        0.2,
+        0.3,
+    )
+    assert summary["evolvability_last"] == 3.0 and summary["task"] == "deceptive_ant"
+    assert "| ES deceptive_ant 3 | 0.0200 (gen 1) |" in saturation.markdown([summary])
+
+
+def test_the_saturation_study_refuses_a_directory_without_such_runs_in_one_line(tmp_path, capsys):
+    from docs.studies import saturation
+
+    with pytest.raises(SystemExit) as stop:
+        saturation.main([str(tmp_path), "--out", str(tmp_path / "out")])
+    assert stop.value.code == 2 and capsys.readouterr().err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
