@@ -134,12 +134,13 @@ def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray) -> None
     Each output accumulates x[k, i] · w[k, i, j] for i = 0, 1, … in the arrays' dtype, then adds the bias:
     the summation order is fixed (the compiler vectorises across outputs, never across the sum), so the
     result does not depend on the CPU's vector width or on K."""
+    n_in, n_out = w.shape[1], w.shape[2]
+    acc = np.empty(n_out, w.dtype)  # one slot's sums: a buffer the compiler knows aliases nothing
     for k in range(w.shape[0]):
-        o, xk, wk = out[k], x[k], w[k]
-        o[:] = 0
-        for i in range(w.shape[1]):
-            xi, wi = xk[i], wk[i]
-            for j in range(w.shape[2]):
-                o[j] += xi * wi[j]
-        for j in range(w.shape[2]):
-            o[j] += b[k, j]
+        acc[:] = 0
+        for i in range(n_in):
+            xi = x[k, i]
+            for j in range(n_out):
+                acc[j] += xi * w[k, i, j]
+        for j in range(n_out):
+            out[k, j] = acc[j] + b[k, j]
