@@ -26,6 +26,10 @@ Four dynamics (``dynamics``):
 - ``reversing_unicycle`` (the configs'): the clamped robot with a speed within [−``speed``, ``speed``]:
   a throttle below zero drives it backwards, so no robot stays at rest under it; its actions are still
   clipped (a throttle and a steering both beyond ±1 on every step give every offspring one path).
+- ``soft_reversing_unicycle``: the reversing robot with each control passed through softsign,
+  a / (1 + |a|), in place of the clip: a motor's torque saturating smoothly, with no flat tail (the action
+  keeps moving with the policy's output at any size it reaches, where float32 tanh is exactly ±1 past
+  |a| ≈ 9); the speed's hard limits and the reverse gear stay.
 - ``velocity``: the earliest robot. The action is a velocity (projected onto the unit disc, top speed
   ``speed``), and the policy sees (x, y, t/T): turning is free and position is known.
 
@@ -58,12 +62,13 @@ from torchrl.envs import EnvBase
 DIRECTIONS = torch.tensor(
     [[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] for k in range(8)], dtype=torch.float32
 )
-DYNAMICS = ("unicycle", "clamped_unicycle", "reversing_unicycle", "velocity")
-UNICYCLES = ("unicycle", "clamped_unicycle", "reversing_unicycle")
+DYNAMICS = ("unicycle", "clamped_unicycle", "reversing_unicycle", "soft_reversing_unicycle", "velocity")
+UNICYCLES = DYNAMICS[:-1]
+UNBOUNDED = ("unicycle", "soft_reversing_unicycle")  # the controls saturate themselves: any real action is one
 #: The unicycles' per-episode shares of steps on which a control had (almost) no effect at the margin: the
 #: throttle saturated (hard limits: beyond ±1 or pushing the speed past a limit it is at; tanh: past
-#: ``FLAT``), the steering saturated (likewise), and the robot at rest (hard limits: at zero speed; tanh:
-#: below 1% of the top speed).
+#: ``FLAT``; softsign: past ``FLAT`` or at the speed's limit), the steering saturated (likewise), and the
+#: robot at rest (hard limits: at zero speed; tanh: below 1% of the top speed).
 SATURATION = ("throttle_saturated", "steer_saturated", "at_rest")
 F32 = np.float32  # the state's and the results' dtype
 FLAT = 0.99  # |tanh| beyond this: a change of the policy's output moves the action less than 2% as much
@@ -213,7 +218,7 @@ class PointWorld:
         self.geometry = {"boxes": self.walls.tolist()} if self.trap is not None else None
         self._walls = np.ascontiguousarray(self.walls.numpy())
         trap, half = self.trap, (self.trap.thickness / 2 if self.trap is not None else 0.0)
-        low = -self.speed if dynamics == "reversing_unicycle" else 0.0
+        low = 0.0 if dynamics == "clamped_unicycle" else -self.speed
         at_trap = (
             (trap.escape_x, trap.opening_x, trap.front_x + half, trap.half_width + half) if trap else (0,) * 4
         )
@@ -321,6 +326,7 @@ class PointWorld:
 _SPEED, _ACCEL, _TURN, _LOW, _COMPLIANCE, _ESCAPE_X, _OPEN_X, _FRONT_FAR, _HALF_FAR, _FLAT, _REST = range(11)
 _VELOCITY = DYNAMICS.index("velocity")
 _UNICYCLE = DYNAMICS.index("unicycle")
+_SOFT = DYNAMICS.index("soft_reversing_unicycle")
 _NONE_2, _NO = np.zeros((0, 2), F32), np.zeros(0, np.bool_)  # no actions (report only); a flag not asked for
 _NOTHING: dict[str, np.ndarray] = {}  # no results (advance only)
 
@@ -413,6 +419,11 @@ def _step_robots(
                     a0, a1 = np.float32(math.tanh(ax)), np.float32(math.tanh(ay))
                     sp = v + c[_ACCEL] * (a0 - v / top)
                     sat0, sat1, rest = abs(a0) > c[_FLAT], abs(a1) > c[_FLAT], abs(sp) < c[_REST]
+                elif dynamics == _SOFT:  # softsign controls, the speed's hard limits
+                    a0, a1 = ax / (one + abs(ax)), ay / (one + abs(ay))
+                    free = v + c[_ACCEL] * a0
+                    sp = _clip(free, c[_LOW], top)
+                    sat0, sat1, rest = abs(a0) > c[_FLAT] or free != sp, abs(a1) > c[_FLAT], sp == zero
                 else:  # clamped (no reverse) or reversing: hard limits
                     a0, a1 = _clip(ax, -one, one), _clip(ay, -one, one)
                     free = v + c[_ACCEL] * a0
@@ -484,7 +495,7 @@ class PointEnv(EnvBase):
             flag = dtype is np.bool_
             obs[key] = Categorical(2, shape=(n,), dtype=torch.bool) if flag else Unbounded(shape=(n, *shape))
         self.observation_spec = obs
-        smooth = w.dynamics == "unicycle"  # its controls saturate through tanh: any real action is one
+        smooth = w.dynamics in UNBOUNDED
         self.action_spec = Unbounded(shape=(n, w.act_dim)) if smooth else Bounded(-1.0, 1.0, (n, w.act_dim))
         self.reward_spec = Unbounded(shape=(n, 1))
         flag = Categorical(2, shape=(n, 1), dtype=torch.bool)
@@ -543,7 +554,7 @@ class PointGymEnv(gym.Env):
     def __init__(self, **world_kwargs) -> None:
         self.world = PointWorld(**world_kwargs)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.world.obs_dim,), np.float32)
-        bound = np.inf if self.world.dynamics == "unicycle" else 1.0  # the smooth unicycle saturates itself
+        bound = np.inf if self.world.dynamics in UNBOUNDED else 1.0
         self.action_space = gym.spaces.Box(-bound, bound, (self.world.act_dim,), np.float32)
 
     @property

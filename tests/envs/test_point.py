@@ -132,6 +132,21 @@ def test_reversing_unicycle_drives_backwards_within_its_clipped_limits():
     assert td["at_rest"].tolist() == [0.0, 0.0] and td["throttle_saturated"].tolist() == [1.0, 1.0]
 
 
+def test_soft_reversing_unicycle_has_no_flat_tail_where_the_clip_has_one():
+    """Controls past ±1 still steer it differently (softsign), where the reversing robot's clip makes
+    them one path; its speed keeps the hard limits and the reverse gear."""
+    actions = [torch.tensor([[1.0, 5.0], [1.0, 150.0], [-50.0, 0.0]])] * 60
+    soft = PointEnv(3, **point_robot(max_steps=60, dynamics="soft_reversing_unicycle", **DIAGNOSED))
+    clipped = PointEnv(3, **point_robot(max_steps=60, dynamics="reversing_unicycle"))
+    td_soft, td_clipped = run(soft, actions), run(clipped, actions)
+    assert torch.equal(td_clipped["bc"][0], td_clipped["bc"][1])  # one path past the clip
+    assert not torch.allclose(td_soft["bc"][0], td_soft["bc"][1], atol=1e-3)
+    assert float(soft._state.heading[1]) == pytest.approx(60 * 0.05 * 150 / 151, rel=1e-5)
+    assert float(soft._state.speed[2]) == pytest.approx(-0.1) and float(td_soft["bc"][2, 0]) < -4.0
+    assert td_soft["steer_saturated"].tolist() == pytest.approx([0.0, 1.0, 0.0])  # |softsign| > 0.99 past 99
+    assert td_soft["throttle_saturated"][2] > 0.8  # at the speed's limit most of the way
+
+
 def test_unicycle_observation_holds_no_position_and_no_clock():
     """Two robots at different places and times, with the same heading, speed and last move, see the same."""
     env = PointEnv(2, **point_robot(max_steps=100, **CLAMPED))
