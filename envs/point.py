@@ -64,7 +64,7 @@ DIRECTIONS = torch.tensor(
 )
 DYNAMICS = ("unicycle", "clamped_unicycle", "reversing_unicycle", "soft_reversing_unicycle", "velocity")
 UNICYCLES = DYNAMICS[:-1]
-UNBOUNDED = ("unicycle", "soft_reversing_unicycle")  # the controls saturate themselves: any real action is one
+UNBOUNDED = ("unicycle", "soft_reversing_unicycle")  # controls that saturate themselves: any action is one
 #: The unicycles' per-episode shares of steps on which a control had (almost) no effect at the margin: the
 #: throttle saturated (hard limits: beyond ±1 or pushing the speed past a limit it is at; tanh: past
 #: ``FLAT``; softsign: past ``FLAT`` or at the speed's limit), the steering saturated (likewise), and the
