@@ -6,7 +6,7 @@ final position projected on the episode's direction); the behaviour characteriza
 (x, y). The deceptive variant puts a U-shaped trap, open towards the start, in the way of straight
 progress: going straight ends at the trap's front wall, and escaping needs a detour sideways first.
 
-Four dynamics (``dynamics``):
+Five dynamics (``dynamics``):
 
 - ``unicycle``: heading and speed are state. An action is (throttle, steer), each passed
   through tanh, as a motor's torque limit saturates smoothly: the speed relaxes towards ``speed`` ×
