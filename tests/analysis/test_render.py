@@ -42,7 +42,7 @@ def test_render_makes_no_env_whose_id_is_not_registered(tmp_path):
     out = run_cli("env=gym", *FAST, "generations=1", f"hydra.run.dir={tmp_path}")
     assert out.returncode == 0, out.stderr
     config = tmp_path / ".hydra" / "config.yaml"
-    config.write_text(config.read_text().replace("id: qe/DeceptivePoint-v0", "id: antigravity:Fly-v0"))
+    config.write_text(config.read_text().replace("id: Pendulum-v1", "id: antigravity:Fly-v0"))
     res = render(tmp_path)
     assert res.returncode == 2
     assert res.stderr.strip() == (

@@ -72,8 +72,8 @@ def test_the_strategy_how_to_fills_its_grid_and_resumes(tmp_path):
     "args",
     [
         ["env=function", "env.fn=docs.examples.tasks:rosenbrock", "env.dim=6", "env.init_std=1.0"],
-        ["env=gym", "env.id=docs.examples.tasks:examples/Pendulum-v0", "env.info_keys=[fitness,bc]",
-         "env.task.extra_keys=[]", "population=8", "generations=2", "center_episodes=1"],
+        ["env=gym", "env.id=Pendulum-v1", "env.task.batch_size=4", "population=8", "generations=2",
+         "center_episodes=1"],
         ["env=low_power_ant", "population=4", "generations=1", "center_episodes=1", "env.task.max_steps=30",
          "env.task.batch_size=2"],
     ],

@@ -181,8 +181,7 @@ def test_metrics_line_cut_short_is_ignored_and_dropped_on_resume(tmp_path, undis
 
 def faulty(fault):
     return [
-        "env=gym", f"env.id=tests.faulty_envs:qe_test/Point-{fault}-v0", "env.info_keys=[fitness,bc]",
-        "env.task.extra_keys=[]", "env.task.make_env._target_=qe.evaluation.tasks.make_gym_env",
+        "env=gym", f"env.id=tests.faulty_envs:qe_test/Point-{fault}-v0", "env.outcome=null",
         "env.task.batch_size=8",
     ]  # fmt: skip
 

@@ -3,7 +3,8 @@
 ``make_gym_env`` (what the robots' configs use) is a TorchRL ``EnvBase`` of this project over K
 gymnasium envs: one TensorDict per step for all K, slots reset alone with their own seeds, finished slots
 left alone. ``make_torchrl_gym_env`` is TorchRL's own ``GymEnv`` wrapper, one episode at a time.
-Both read the episode's ``fitness``, ``bc`` (and other ``info_keys``) from the env's ``info``.
+Both read the episode's ``fitness``, ``bc`` (and other ``info_keys``) from the env's ``info``; for an env
+that does not report them, ``make_gym_env``'s ``outcome`` adds them (``EpisodeOutcome``).
 """
 
 from __future__ import annotations
@@ -21,10 +22,31 @@ from torchrl.envs.gym_like import default_info_dict_reader
 import envs  # noqa: F401  (registers the qe/* gymnasium ids)
 from qe.evaluation.records import SlotError
 
+from .outcome import EpisodeOutcome, check_spaces
 
-def _probe(env_id: str, info_keys: Sequence[str], kwargs: dict) -> tuple[dict, object]:
+
+def make(env_id: str, outcome: dict | None, kwargs: dict) -> gym.Env:
+    """``gym.make(env_id, **kwargs)``, wrapped in ``EpisodeOutcome(**outcome)`` where ``outcome`` is given."""
+    env = gym.make(env_id, **kwargs)
+    return env if outcome is None else EpisodeOutcome(env, **outcome)
+
+
+def _probe(
+    env_id: str, info_keys: Sequence[str], kwargs: dict, outcome: dict | None = None
+) -> tuple[dict, object]:
+    """One env's first ``info`` (its reset's): checks the spaces and the keys (the outcome's and
+    ``info_keys``), gives each key's example value and the env's geometry."""
     probe = gym.make(env_id, **kwargs)
-    _, info = probe.reset(seed=0)
+    check_spaces(env_id, probe)
+    if outcome is not None:
+        probe = EpisodeOutcome(probe, **outcome)
+    try:
+        obs, info = probe.reset(seed=0)
+    except KeyError as err:  # the outcome reads an info key the env does not report
+        raw = probe.env.reset(seed=0)[1]
+        raise ValueError(
+            f"env {env_id!r} does not report {err.args[0]!r} in its info (it reports {sorted(raw)})"
+        ) from None
     geometry = getattr(probe.unwrapped, "geometry", None)
     probe.close()
     missing = [k for k in info_keys if k not in info]
@@ -53,10 +75,12 @@ class BatchedGymEnv(EnvBase):
 
     reuse_outputs: bool = False
 
-    def __init__(self, num_envs: int, env_id: str, info_keys: Sequence[str], **kwargs) -> None:
+    def __init__(
+        self, num_envs: int, env_id: str, info_keys: Sequence[str], outcome: dict | None = None, **kwargs
+    ) -> None:
         super().__init__(batch_size=torch.Size([num_envs]))
-        example, self.geometry = _probe(env_id, info_keys, kwargs)
-        self.envs = [gym.make(env_id, **{**kwargs, "disable_env_checker": True}) for _ in range(num_envs)]
+        example, self.geometry = _probe(env_id, info_keys, kwargs, outcome)
+        self.envs = [make(env_id, outcome, {**kwargs, "disable_env_checker": True}) for _ in range(num_envs)]
         self.info_keys = tuple(info_keys)
         n, space = num_envs, self.envs[0].observation_space
         obs = Composite(observation=Unbounded(shape=(n, *space.shape)), shape=(n,))
@@ -160,9 +184,19 @@ class BatchedGymEnv(EnvBase):
         super().close(raise_if_closed=raise_if_closed)
 
 
-def make_gym_env(num_envs: int, env_id: str, info_keys: Sequence[str], **kwargs) -> BatchedGymEnv:
-    """``num_envs`` copies of a gymnasium env behind one TorchRL env (see ``BatchedGymEnv``)."""
-    return BatchedGymEnv(num_envs, env_id, info_keys, **kwargs)
+def make_gym_env(
+    num_envs: int,
+    env_id: str,
+    info_keys: Sequence[str],
+    outcome: dict | None = None,
+    gym_kwargs: dict | None = None,
+    **kwargs,
+) -> BatchedGymEnv:
+    """``num_envs`` copies of a gymnasium env behind one TorchRL env (see ``BatchedGymEnv``), each made by
+    ``gymnasium.make(env_id, **gym_kwargs, **kwargs)``; with ``outcome`` (``{"fitness": ..., "bc":
+    [...]}``) each is wrapped in ``EpisodeOutcome``, so any env with Box spaces is a task; without it, the
+    env reports ``fitness`` and ``bc`` itself."""
+    return BatchedGymEnv(num_envs, env_id, info_keys, outcome, **dict(gym_kwargs or {}), **kwargs)
 
 
 def make_torchrl_gym_env(num_envs: int, env_id: str, info_keys: Sequence[str], **kwargs) -> GymEnv:
