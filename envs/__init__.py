@@ -2,6 +2,9 @@
 
 PyBullet robots (the paper's tasks, ``envs.bullet``): ``qe/Ant-v0``, ``qe/Humanoid-v0``,
 ``qe/DirectionalAnt-v0``, ``qe/DirectionalHumanoid-v0``, ``qe/DeceptiveAnt-v0``, ``qe/DeceptiveHumanoid-v0``.
+MuJoCo robots (gymnasium's ``Ant-v5`` and ``Humanoid-v5`` with the same semantics, ``envs.mujoco``; the
+``[mujoco]`` extra): ``qe/MujocoAnt-v0``, ``qe/MujocoHumanoid-v0``, ``qe/DirectionalMujocoAnt-v0``,
+``qe/DirectionalMujocoHumanoid-v0``, ``qe/DeceptiveMujocoHumanoid-v0``.
 Point robots (fast, vectorised): ``PointEnv`` (TorchRL, a batch of robots) and gymnasium ids
 ``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``: the robot as the project's configs
 set it (``conf/base/point.yaml``, the trap of ``conf/env/deceptive_point.yaml``), read from them.
@@ -40,11 +43,17 @@ for _robot in ("Ant", "Humanoid"):
     _IDS[f"qe/{_robot}-v0"] = (_WALKER, {"robot": _robot.lower()})
     _IDS[f"qe/Directional{_robot}-v0"] = (_WALKER, {"robot": _robot.lower(), "directional": True})
     _IDS[f"qe/Deceptive{_robot}-v0"] = (_WALKER, {"robot": _robot.lower(), "deceptive": True})
+_MUJOCO = "envs.mujoco:MujocoTask"  # gymnasium's MuJoCo robots: needs the [mujoco] extra when made
+for _robot in ("Ant", "Humanoid"):
+    _IDS[f"qe/Mujoco{_robot}-v0"] = (_MUJOCO, {"robot": _robot.lower()})
+    _IDS[f"qe/DirectionalMujoco{_robot}-v0"] = (_MUJOCO, {"robot": _robot.lower(), "directional": True})
+_IDS["qe/DeceptiveMujocoHumanoid-v0"] = (_MUJOCO, {"robot": "humanoid", "deceptive": True})
 for _id, (_entry, _kwargs) in _IDS.items():
     if _id not in registry:
         register(id=_id, entry_point=_entry, kwargs=_kwargs)
 
 BULLET_IDS = [i for i, (entry, _) in _IDS.items() if entry == _WALKER]
+MUJOCO_IDS = [i for i, (entry, _) in _IDS.items() if entry == _MUJOCO]
 
 
 def registry_kwargs(env_id: str) -> dict:
@@ -54,6 +63,7 @@ def registry_kwargs(env_id: str) -> dict:
 
 __all__ = [
     "BULLET_IDS",
+    "MUJOCO_IDS",
     "registry_kwargs",
     "point_robot",
     "paper_trap",

@@ -1,0 +1,98 @@
+"""gymnasium's MuJoCo robots with the paper's task semantics (skipped where the [mujoco] extra is absent)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+import envs  # noqa: E402, F401  (registers the ids)
+from envs.mujoco import CONTI_TRAP, MujocoTask  # noqa: E402
+from tests.conftest import FAST, run_cli  # noqa: E402
+
+
+def final(env, action, steps):
+    env.reset(seed=4)
+    for _ in range(steps):
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    return obs, info
+
+
+@pytest.mark.parametrize("env_id", envs.MUJOCO_IDS)
+def test_every_mujoco_id_reports_fitness_and_bc_of_the_robots_position(env_id):
+    env = gym.make(env_id)
+    obs, info = final(env, np.zeros(env.action_space.shape), 20)
+    xy = np.array([info["x_position"], info["y_position"]], np.float32)
+    assert np.array_equal(info["bc"], xy) and info["bc"].dtype == np.float32
+    direction = info.get("direction", np.array([1.0, 0.0], np.float32))
+    assert info["fitness"] == pytest.approx(float(xy @ direction))
+    assert obs.shape == env.observation_space.shape
+    env.close()
+
+
+def test_the_directional_robot_sees_its_direction_and_draws_all_eight_from_the_seeds():
+    env = MujocoTask("ant", directional=True)
+    seen = set()
+    for seed in range(40):
+        obs, info = env.reset(seed=seed)
+        assert np.array_equal(obs[-2:], info["direction"])
+        seen.add(tuple(np.round(info["direction"], 3)))
+    assert (
+        len(seen) == 8 and env.observation_space.shape[0] == gym.make("Ant-v5").observation_space.shape[0] + 2
+    )
+
+
+def test_an_episode_is_a_pure_function_of_its_seed():
+    env = MujocoTask("humanoid")
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.4, 0.4, (30, 17))
+    runs = []
+    for _ in range(2):
+        env.reset(seed=11)
+        runs.append([env.step(a)[4]["bc"].copy() for a in actions])
+    assert np.array_equal(np.array(runs[0]), np.array(runs[1]))
+
+
+def test_the_trap_is_contis_three_boxes_and_stops_the_humanoid():
+    env = MujocoTask("humanoid", deceptive=True)
+    env.reset(seed=0)
+    model, data = env.unwrapped.model, env.unwrapped.data
+    walls = [
+        g
+        for g in range(model.ngeom)
+        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("trap")
+    ]
+    assert [tuple(model.geom_pos[g][:2]) for g in walls] == [(x, y) for x, y, _, _ in CONTI_TRAP]
+    assert [tuple(model.geom_size[g][:2]) for g in walls] == [(hx, hy) for _, _, hx, hy in CONTI_TRAP]
+    qpos = data.qpos.copy()
+    qpos[0] = 5.3  # the torso put just in front of the front wall's face (x = 5.4)
+    env.unwrapped.set_state(qpos, np.zeros_like(data.qvel))
+    mujoco.mj_forward(model, data)
+    touching = {data.contact[k].geom1 for k in range(data.ncon)} | {
+        data.contact[k].geom2 for k in range(data.ncon)
+    }
+    assert walls[0] in touching
+    assert env.geometry["boxes"][0] == [5.4, 5.6, -1.5, 1.5]
+    _, info = env.reset(seed=0)
+    assert info["escaped"] == np.False_
+
+
+def test_actions_past_the_bounds_act_as_the_bounds():
+    a, b = MujocoTask("ant"), MujocoTask("ant")
+    assert np.array_equal(final(a, np.full(8, 1.0), 15)[0], final(b, np.full(8, 7.0), 15)[0])
+
+
+def test_an_unknown_robot_is_refused():
+    with pytest.raises(ValueError, match="robot='cheetah' is not allowed"):
+        MujocoTask("cheetah")
+
+
+def test_the_deceptive_mujoco_humanoid_trains_from_the_command_line(tmp_path):
+    args = ["env=deceptive_mujoco_humanoid", "objective=quality_evolvability", *FAST, "population=8",
+            "center_episodes=1", "env.task.max_steps=50", "env.task.batch_size=2"]  # fmt: skip
+    out = run_cli(*args, f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr
+    rows = (tmp_path / "metrics.jsonl").read_text().splitlines()
+    assert len(rows) == 3 and '"escaped_frac": 0.0' in rows[-1]
