@@ -27,6 +27,8 @@ import numpy as np
 
 from .bullet.walker import DIRECTIONS
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering unless the user chose a backend
+
 GYMNASIUM_IDS = {"ant": "Ant-v5", "humanoid": "Humanoid-v5"}
 #: Conti et al.'s trap: (centre x, centre y, half-extent x, half-extent y), half-height 2, on the floor
 CONTI_TRAP = ((5.5, 0.0, 0.1, 1.5), (4.0, 1.5, 1.5, 0.1), (4.0, -1.5, 1.5, 0.1))
@@ -55,6 +57,8 @@ def trap_xml(robot: str, walls: tuple = CONTI_TRAP) -> str:
 class MujocoTask(gym.Wrapper):
     """A gymnasium MuJoCo robot reporting the framework's ``fitness``, ``bc`` (and ``escaped``,
     ``direction``) in every ``info`` (module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"]}  # the inner env renders (render_mode passes through)
 
     def __init__(
         self, robot: str = "ant", directional: bool = False, deceptive: bool = False, **kwargs

@@ -1,5 +1,8 @@
 """gymnasium's MuJoCo robots with the paper's task semantics (skipped where the [mujoco] extra is absent)."""
 
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -8,7 +11,7 @@ mujoco = pytest.importorskip("mujoco")
 
 import envs  # noqa: E402, F401  (registers the ids)
 from envs.mujoco import CONTI_TRAP, MujocoTask  # noqa: E402
-from tests.conftest import FAST, run_cli  # noqa: E402
+from tests.conftest import FAST, ROOT, run_cli  # noqa: E402
 
 
 def final(env, action, steps):
@@ -89,10 +92,14 @@ def test_an_unknown_robot_is_refused():
         MujocoTask("cheetah")
 
 
-def test_the_deceptive_mujoco_humanoid_trains_from_the_command_line(tmp_path):
+def test_the_deceptive_mujoco_humanoid_trains_from_the_command_line_and_renders(tmp_path):
     args = ["env=deceptive_mujoco_humanoid", "objective=quality_evolvability", *FAST, "population=8",
             "center_episodes=1", "env.task.max_steps=50", "env.task.batch_size=2"]  # fmt: skip
     out = run_cli(*args, f"hydra.run.dir={tmp_path}")
     assert out.returncode == 0, out.stderr
     rows = (tmp_path / "metrics.jsonl").read_text().splitlines()
     assert len(rows) == 3 and '"escaped_frac": 0.0' in rows[-1]
+    render = [sys.executable, "-m", "qe.analysis.render", str(tmp_path), "--max-steps", "20"]
+    out = subprocess.run(render, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "policy.gif").stat().st_size > 0 and (tmp_path / "policy.png").stat().st_size > 0
