@@ -1,14 +1,18 @@
-"""Env step rates on one core: the bare pybullet loop, this project's ``env.step``, the TorchRL step.
+"""Env step rates on one core: the bare physics loop, this project's ``env.step``, the TorchRL step.
 
 For each robot env, in the same process and interleaved over rounds (the best round counts): the bare
-``stepSimulation`` loop of the same robot with random torques (the physics limit), ``WalkerEnv.step``
-with random actions, and TorchRL's ``GymEnv.step`` around it; plus the cost of a reset. Falls do not end
-the episodes here, so every loop does the same physics. Prints a table, then one JSON line.
+physics loop of the same robot with random torques (the physics limit: pybullet's ``stepSimulation``, or
+for the MuJoCo robots ``mujoco.mj_step`` at the env's frame skip), the env's ``step`` with random actions,
+and the TorchRL step around it (TorchRL's ``GymEnv`` for the PyBullet robots, ``BatchedGymEnv`` of one
+env for the MuJoCo ones); plus the cost of a reset, and the simulated seconds a wall second of the env's
+step gives (a MuJoCo and a PyBullet robot of the same name advance time by different steps). Falls do not
+end the episodes here, so every loop does the same physics. Prints a table, then one JSON line.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import time
 
@@ -18,13 +22,90 @@ import torch
 
 import envs
 from envs.bullet import WalkerEnv
-from qe.evaluation.tasks import make_torchrl_gym_env
+from envs.bullet.walker import TIMESTEP
+from qe.evaluation.tasks import make_gym_env, make_torchrl_gym_env
+
+HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None  # the [mujoco] extra: its robots measured too
 
 
 def _rate(loop, steps: int) -> float:
     t0 = time.perf_counter()
     loop(steps)
     return steps / (time.perf_counter() - t0)
+
+
+def best_rates(loops: dict, resets, steps: int, rounds: int) -> dict[str, float]:
+    """Each loop's best rate over ``rounds`` interleaved rounds, ``resets[name]()`` before each."""
+    best = {name: 0.0 for name in loops}
+    for _ in range(rounds):
+        for name, loop in loops.items():
+            resets[name]()
+            best[name] = max(best[name], _rate(loop, steps))
+    return best
+
+
+def reset_ms(env, resets: int) -> float:
+    """Milliseconds a seeded reset of ``env`` takes, on average over ``resets``."""
+    t0 = time.perf_counter()
+    for s in range(resets):
+        env.reset(seed=s)
+    return 1000 * (time.perf_counter() - t0) / resets
+
+
+def figures(best: dict[str, float], reset_ms: float, dt: float) -> dict:
+    return {
+        "bare_steps_per_s": round(best["bare"], 1),
+        "env_steps_per_s": round(best["env"], 1),
+        "torchrl_steps_per_s": round(best["torchrl"], 1),
+        "ratio_env": round(best["env"] / best["bare"], 3),
+        "ratio_torchrl": round(best["torchrl"] / best["bare"], 3),
+        "reset_ms": round(reset_ms, 3),
+        "sim_s_per_s": round(best["env"] * dt, 1),
+    }
+
+
+def measure_mujoco(env_id: str, steps: int, rounds: int, resets: int) -> dict:
+    """The MuJoCo robot's bare ``mj_step`` loop (ctrl set, ``frame_skip`` steps), ``MujocoTask.step`` and
+    a one-env ``BatchedGymEnv``'s step, with falls not ending episodes."""
+    import mujoco
+
+    from envs.mujoco import MujocoTask
+
+    kwargs = dict(envs.registry_kwargs(env_id), terminate_when_unhealthy=False, max_episode_steps=10**9)
+    bare_env, own = MujocoTask(**kwargs), MujocoTask(**kwargs)
+    gym_kwargs = {"terminate_when_unhealthy": False, "max_episode_steps": 10**9}
+    wrapped = make_gym_env(1, env_id, ("fitness", "bc"), gym_kwargs=gym_kwargs)
+    model, data, skip = bare_env.unwrapped.model, bare_env.unwrapped.data, bare_env.unwrapped.frame_skip
+    space = own.action_space
+    actions = np.random.default_rng(0).uniform(space.low, space.high, (steps, space.shape[0]))
+
+    def bare(n):
+        for a in actions[:n]:
+            data.ctrl[:] = a
+            mujoco.mj_step(model, data, nstep=skip)
+
+    def own_step(n):
+        for a in actions[:n]:
+            own.step(a)
+
+    torch_actions = torch.as_tensor(actions, dtype=torch.float32)[:, None]
+
+    def torchrl_step(n):
+        td = wrapped.reset()
+        for a in torch_actions[:n]:
+            td["action"] = a
+            td = wrapped.step(td)["next"]
+
+    loops = {"bare": bare, "env": own_step, "torchrl": torchrl_step}
+    starts = {
+        "bare": lambda: bare_env.reset(seed=0),
+        "env": lambda: own.reset(seed=0),
+        "torchrl": lambda: None,
+    }
+    result = figures(best_rates(loops, starts, steps, rounds), reset_ms(own, resets), own.unwrapped.dt)
+    for e in (bare_env, own, wrapped):
+        e.close()
+    return result
 
 
 def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
@@ -60,27 +141,16 @@ def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
             td["action"] = a
             td = wrapped.step(td)["next"]
 
-    best = {"bare": 0.0, "env": 0.0, "torchrl": 0.0}
-    for _ in range(rounds):
-        bare_env.reset(seed=0)
-        best["bare"] = max(best["bare"], _rate(bare, steps))
-        own.reset(seed=0)
-        best["env"] = max(best["env"], _rate(own_step, steps))
-        best["torchrl"] = max(best["torchrl"], _rate(torchrl_step, steps))
-    t0 = time.perf_counter()
-    for s in range(resets):
-        own.reset(seed=s)
-    reset_ms = 1000 * (time.perf_counter() - t0) / resets
+    loops = {"bare": bare, "env": own_step, "torchrl": torchrl_step}
+    starts = {
+        "bare": lambda: bare_env.reset(seed=0),
+        "env": lambda: own.reset(seed=0),
+        "torchrl": lambda: None,
+    }
+    result = figures(best_rates(loops, starts, steps, rounds), reset_ms(own, resets), TIMESTEP)
     for e in (bare_env, own, wrapped):
         e.close()
-    return {
-        "bare_steps_per_s": round(best["bare"], 1),
-        "env_steps_per_s": round(best["env"], 1),
-        "torchrl_steps_per_s": round(best["torchrl"], 1),
-        "ratio_env": round(best["env"] / best["bare"], 3),
-        "ratio_torchrl": round(best["torchrl"] / best["bare"], 3),
-        "reset_ms": round(reset_ms, 3),
-    }
+    return result
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -88,17 +158,20 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--steps", type=int, default=2000, help="steps per measurement")
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best counts")
     parser.add_argument("--resets", type=int, default=200)
-    parser.add_argument("--envs", nargs="*", default=envs.BULLET_IDS)
+    parser.add_argument(
+        "--envs", nargs="*", default=envs.BULLET_IDS + (envs.MUJOCO_IDS if HAS_MUJOCO else [])
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     results = {}
-    columns = ["bare/s", "env/s", "torchrl/s", "env/bare", "trl/bare", "reset ms"]
+    columns = ["bare/s", "env/s", "torchrl/s", "env/bare", "trl/bare", "reset ms", "sim s/s"]
     print(f"{'env':28s} " + " ".join(f"{c:>9s}" for c in columns))
     for env_id in args.envs:
-        r = measure(env_id, args.steps, args.rounds, args.resets)
+        mujoco_robot = env_id in envs.MUJOCO_IDS
+        r = (measure_mujoco if mujoco_robot else measure)(env_id, args.steps, args.rounds, args.resets)
         results[env_id] = r
         rates = [r["bare_steps_per_s"], r["env_steps_per_s"], r["torchrl_steps_per_s"]]
-        ratios = [r["ratio_env"], r["ratio_torchrl"], r["reset_ms"]]
+        ratios = [r["ratio_env"], r["ratio_torchrl"], r["reset_ms"], r["sim_s_per_s"]]
         print(
             f"{env_id:28s} "
             + " ".join(f"{v:9.0f}" for v in rates)
