@@ -35,4 +35,4 @@ def test_env_benchmark_prints_a_table_and_a_json_line(capsys, env_id, dt):
     ):
         assert r[key] > 0
     assert_ratio_of_rounded_rates(r["ratio_env"], r["env_steps_per_s"], r["bare_steps_per_s"])
-    assert abs(r["sim_s_per_s"] - r["env_steps_per_s"] * dt) <= 0.06  # simulated seconds a wall second, rounded
+    assert abs(r["sim_s_per_s"] - r["env_steps_per_s"] * dt) <= 0.06  # both rounded
