@@ -64,6 +64,33 @@ def figures(best: dict[str, float], reset_ms: float, dt: float) -> dict:
     }
 
 
+def compare(bare, bare_env, own, wrapped, wrapped_reset, actions: tuple, sizes: tuple, dt: float) -> dict:
+    """The bare loop ``bare`` beside ``own.step`` and the TorchRL env ``wrapped`` on the same ``actions``
+    (numpy, and torch shaped for ``wrapped``), ``sizes`` = (steps, rounds, resets); closes the envs."""
+    (steps, rounds, resets), (numpy_actions, torch_actions) = sizes, actions
+
+    def own_step(n):
+        for a in numpy_actions[:n]:
+            own.step(a)
+
+    def torchrl_step(n):
+        td = wrapped_reset()
+        for a in torch_actions[:n]:
+            td["action"] = a
+            td = wrapped.step(td)["next"]
+
+    loops = {"bare": bare, "env": own_step, "torchrl": torchrl_step}
+    starts = {
+        "bare": lambda: bare_env.reset(seed=0),
+        "env": lambda: own.reset(seed=0),
+        "torchrl": lambda: None,
+    }
+    result = figures(best_rates(loops, starts, steps, rounds), reset_ms(own, resets), dt)
+    for e in (bare_env, own, wrapped):
+        e.close()
+    return result
+
+
 def measure_mujoco(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     """The MuJoCo robot's bare ``mj_step`` loop (ctrl set, ``frame_skip`` steps), ``MujocoTask.step`` and
     a one-env ``BatchedGymEnv``'s step, with falls not ending episodes."""
@@ -84,28 +111,11 @@ def measure_mujoco(env_id: str, steps: int, rounds: int, resets: int) -> dict:
             data.ctrl[:] = a
             mujoco.mj_step(model, data, nstep=skip)
 
-    def own_step(n):
-        for a in actions[:n]:
-            own.step(a)
-
     torch_actions = torch.as_tensor(actions, dtype=torch.float32)[:, None]
-
-    def torchrl_step(n):
-        td = wrapped.reset()
-        for a in torch_actions[:n]:
-            td["action"] = a
-            td = wrapped.step(td)["next"]
-
-    loops = {"bare": bare, "env": own_step, "torchrl": torchrl_step}
-    starts = {
-        "bare": lambda: bare_env.reset(seed=0),
-        "env": lambda: own.reset(seed=0),
-        "torchrl": lambda: None,
-    }
-    result = figures(best_rates(loops, starts, steps, rounds), reset_ms(own, resets), own.unwrapped.dt)
-    for e in (bare_env, own, wrapped):
-        e.close()
-    return result
+    sizes = (steps, rounds, resets)
+    return compare(
+        bare, bare_env, own, wrapped, wrapped.reset, (actions, torch_actions), sizes, own.unwrapped.dt
+    )
 
 
 def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
@@ -129,28 +139,10 @@ def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
             )
             pybullet.stepSimulation(physicsClientId=cid)
 
-    def own_step(n):
-        for a in actions[:n]:
-            own.step(a)
-
-    torch_actions = torch.as_tensor(actions, dtype=torch.float32)
-
-    def torchrl_step(n):
-        td = wrapped.reset(seed=0)
-        for a in torch_actions[:n]:
-            td["action"] = a
-            td = wrapped.step(td)["next"]
-
-    loops = {"bare": bare, "env": own_step, "torchrl": torchrl_step}
-    starts = {
-        "bare": lambda: bare_env.reset(seed=0),
-        "env": lambda: own.reset(seed=0),
-        "torchrl": lambda: None,
-    }
-    result = figures(best_rates(loops, starts, steps, rounds), reset_ms(own, resets), TIMESTEP)
-    for e in (bare_env, own, wrapped):
-        e.close()
-    return result
+    torch_actions, sizes = torch.as_tensor(actions, dtype=torch.float32), (steps, rounds, resets)
+    return compare(
+        bare, bare_env, own, wrapped, lambda: wrapped.reset(seed=0), (actions, torch_actions), sizes, TIMESTEP
+    )
 
 
 def main(argv: list[str] | None = None) -> dict:

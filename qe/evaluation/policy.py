@@ -83,10 +83,11 @@ class BoundPolicy:
     ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
     ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one compiled pass over the K slots'
     weights (``affine``: each weight read once, in memory order), one in-place activation (numpy's), on
-    buffers made once: far less per step than a BLAS product per slot or torch's batched ``baddbmm``
-    for the point robot's 503 small networks, and alike for one large one (``python -m qe.bench policy``
-    measures them). Each output is summed over the inputs in their order, in the dtype, with no fused
-    multiply-add, whatever the CPU: the same bits on every machine and for every K.
+    buffers made once. Each output is summed over the inputs in their order, in the dtype, with no fused
+    multiply-add, whatever the CPU: the same bits on every machine and for every K, where BLAS picks its
+    kernel (and so its rounding) by the CPU. It costs about what one BLAS product per slot costs for the
+    point robot's 503 small networks, less for one large one, and far less than torch's batched
+    ``baddbmm`` (``python -m qe.bench policy`` and ``point`` measure them).
     """
 
     def __init__(self, policy: MLPPolicy, slots: int, dtype: torch.dtype = torch.float32) -> None:
