@@ -47,3 +47,7 @@ hydra:
     subdir: ${hydra.job.num}_${objective.name}_${env.name}_s${seed}
   job:
     chdir: false
+  job_logging:
+    loggers:
+      OpenGL:               # PyOpenGL (loaded with mujoco, which TorchRL imports) logs at INFO on import: kept
+        level: WARNING      # out of cli.log, which a refused command must leave as it was

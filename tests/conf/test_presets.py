@@ -33,7 +33,7 @@ def sweep_jobs(preset: str) -> list[list[str]]:
 
 
 #: grids of another shape, tested on their own below
-SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant", "fall_back", "directional"}
+SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant", "fall_back", "directional", "saturation"}
 
 
 def test_every_preset_is_tested():
@@ -74,6 +74,23 @@ def test_the_fall_back_preset_keeps_every_generation_of_es_and_qe_es_with_the_ro
         assert cfg.output.population_every == 1 and cfg.env.task.make_env.dynamics == "reversing_unicycle"
         assert set(cfg.env.task.extra_keys) == {"escaped", "outside", "distance", "throttle_saturated",
                                                 "steer_saturated", "at_rest"}  # fmt: skip
+
+
+def test_the_saturation_preset_runs_es_and_qe_es_on_the_deceptive_walkers_with_their_diagnostics():
+    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs("saturation")]
+    assert {(j["objective"], j["env"], int(j["seed"])) for j in jobs} == set(
+        itertools.product({"es", "quality_evolvability"}, {"deceptive_ant", "deceptive_humanoid"}, range(3))
+    )
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("config", overrides=["+experiment=saturation", "env=deceptive_humanoid"])
+        settings(cfg)
+        assert (cfg.population, cfg.generations, cfg.env.task.max_steps) == (100, 40, 200)
+        assert cfg.env.task.make_env.diagnostics is True
+        assert (
+            set(cfg.env.task.extra_keys)
+            == {"escaped", "all_saturated", "saturated"}
+            <= set(cfg.env.info_keys)
+        )
 
 
 def test_the_directional_preset_runs_es_and_qe_es_on_the_configs_robot():

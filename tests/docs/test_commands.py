@@ -38,6 +38,10 @@ ELSEWHERE = {
         "tests.docs.test_studies",
         "test_the_diagnosis_reads_a_real_runs_populations",
     ),
+    "python -m docs.studies.saturation": (
+        "tests.docs.test_studies",
+        "test_the_saturation_study_reads_a_real_walkers_run",
+    ),
     "wandb sync": (
         "tests.run.loggers.test_wandb",
         "test_offline_run_holds_metrics_config_images_and_checkpoint",

@@ -7,7 +7,7 @@ import pytest
 from docs.studies import fall_back
 from qe.analysis.outcomes import wilson
 from qe.analysis.runs import Run, find_runs
-from tests.conftest import POINT_FAST, run_cli
+from tests.conftest import FAST, POINT_FAST, run_cli
 
 
 @pytest.fixture(scope="module")
@@ -172,3 +172,15 @@ def test_the_saturation_study_refuses_a_directory_without_such_runs_in_one_line(
         saturation.main([str(tmp_path), "--out", str(tmp_path / "out")])
     assert stop.value.code == 2 and capsys.readouterr().err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_the_saturation_study_reads_a_real_walkers_run(tmp_path):
+    from docs.studies import saturation
+
+    args = ["+experiment=saturation", "env=deceptive_ant", "objective=es", *FAST, "population=4",
+            "generations=2", "center_episodes=1", "env.task.max_steps=20"]  # fmt: skip
+    out = run_cli(*args, "env.task.batch_size=2", f"hydra.run.dir={tmp_path / 'run'}")
+    assert out.returncode == 0, out.stderr
+    saturation.main([str(tmp_path), "--out", str(tmp_path / "out")])
+    (row,) = json.loads((tmp_path / "out" / "saturation.json").read_text())["runs"]
+    assert row["generations"] == 2 and row["task"] == "deceptive_ant" and 0.0 <= row["saturated_max"] <= 1.0
