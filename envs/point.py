@@ -59,9 +59,9 @@ from torch import Tensor
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-DIRECTIONS = torch.tensor(
-    [[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] for k in range(8)], dtype=torch.float32
-)
+from .directions import DIRECTIONS as DIRECTION_VECTORS
+
+DIRECTIONS = torch.from_numpy(DIRECTION_VECTORS.copy())  # torch's view of the tasks' 8 directions
 DYNAMICS = ("unicycle", "clamped_unicycle", "reversing_unicycle", "soft_reversing_unicycle", "velocity")
 UNICYCLES = DYNAMICS[:-1]
 UNBOUNDED = ("unicycle", "soft_reversing_unicycle")  # controls that saturate themselves: any action is one
@@ -317,9 +317,7 @@ class PointWorld:
         pinned at one of its walls from within) and farther from the start than the trap's mouth (so a
         robot that never got going is not counted)."""
         c = self._constants
-        return np.array(
-            [_outside(x, y, c[_OPEN_X], c[_FRONT_FAR], c[_HALF_FAR]) for x, y in reported.astype(F32)]
-        )
+        return _outside_all(np.ascontiguousarray(reported, F32), c[_OPEN_X], c[_FRONT_FAR], c[_HALF_FAR])
 
 
 # The robots' constants, in float32 as the state, in the order ``_step_robots`` reads them.
@@ -373,62 +371,61 @@ def _outside(x, y, open_x, front_far, half_far):
     return (not within) and np.float32(math.sqrt(x * x + y * y)) > open_x
 
 
+@numba.njit(cache=True, nogil=True, boundscheck=False, inline="always")
+def _velocity(top, ax, ay):
+    """The velocity robot's move: the action (ax, ay) projected onto the unit disc, times ``top``."""
+    one = np.float32(1.0)
+    norm = np.float32(math.sqrt(ax * ax + ay * ay))
+    scale = norm if norm > one or norm != norm else one
+    return top * ax / scale, top * ay / scale
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False, inline="always")
+def _controls(dynamics, c, ax, ay, v):
+    """A unicycle's steering and new speed from the action (ax, ay) at speed ``v``, and whether its
+    throttle and steering were saturated and it is at rest (the ``SATURATION`` counts)."""
+    one, zero, top = np.float32(1.0), np.float32(0.0), c[_SPEED]
+    if dynamics == _UNICYCLE:
+        a0, a1 = np.float32(math.tanh(ax)), np.float32(math.tanh(ay))
+        sp = v + c[_ACCEL] * (a0 - v / top)
+        return a1, sp, abs(a0) > c[_FLAT], abs(a1) > c[_FLAT], abs(sp) < c[_REST]
+    if dynamics == _SOFT:  # softsign controls, the speed's hard limits
+        a0, a1 = ax / (one + abs(ax)), ay / (one + abs(ay))
+        free = v + c[_ACCEL] * a0
+        sp = _clip(free, c[_LOW], top)
+        return a1, sp, abs(a0) > c[_FLAT] or free != sp, abs(a1) > c[_FLAT], sp == zero
+    a0, a1 = _clip(ax, -one, one), _clip(ay, -one, one)  # clamped (no reverse) or reversing: hard limits
+    free = v + c[_ACCEL] * a0
+    sp = _clip(free, c[_LOW], top)
+    return a1, sp, abs(ax) >= one or free != sp, abs(ay) >= one, sp == zero
+
+
 @numba.njit(cache=True, nogil=True, boundscheck=False)
-def _step_robots(
-    pos,
-    blocked,
-    heading,
-    speed,
-    moved,
-    t,
-    direction,
-    flat,
-    act,
-    walls,
-    c,
-    dynamics,
-    max_steps,
-    directional,
-    obs,
-    fitness,
-    bc,
-    escaped,
-    distance,
-    outside,
-    throttle_saturated,
-    steer_saturated,
-    at_rest,
-):
+def _outside_all(reported, open_x, front_far, half_far):
+    """``_outside`` of every row (x, y) of ``reported``."""
+    out = np.empty(reported.shape[0], np.bool_)
+    for r in range(reported.shape[0]):
+        out[r] = _outside(reported[r, 0], reported[r, 1], open_x, front_far, half_far)
+    return out
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _step_robots(pos, blocked, heading, speed, moved, t, direction, flat, act, walls, c, dynamics, max_steps,
+                 directional, obs, fitness, bc, escaped, distance, outside, throttle_saturated,
+                 steer_saturated, at_rest):  # fmt: skip
     """``PointWorld``'s step, robot by robot, in float32: with actions ``act`` (none: report only) each
     robot whose episode goes on drives, collides and counts its saturated controls; then, where asked
     (non-empty arrays), what it reports. The unicycles compute the heading's cos and sin once a step."""
-    one, zero = np.float32(1.0), np.float32(0.0)
-    top = c[_SPEED]
+    one, zero, top = np.float32(1.0), np.float32(0.0), c[_SPEED]
     for r in range(pos.shape[0]):
-        cos_h, sin_h, known = zero, zero, False
+        cos_h, sin_h, known = zero, zero, False  # the heading's cos and sin, once this step computed them
         if act.shape[0] and t[r] < max_steps:
             ax, ay = act[r, 0], act[r, 1]
             px, py = pos[r, 0], pos[r, 1]
             if dynamics == _VELOCITY:
-                norm = np.float32(math.sqrt(ax * ax + ay * ay))
-                scale = norm if norm > one or norm != norm else one
-                dx, dy = top * ax / scale, top * ay / scale
+                dx, dy = _velocity(top, ax, ay)
             else:
-                v = speed[r]
-                if dynamics == _UNICYCLE:
-                    a0, a1 = np.float32(math.tanh(ax)), np.float32(math.tanh(ay))
-                    sp = v + c[_ACCEL] * (a0 - v / top)
-                    sat0, sat1, rest = abs(a0) > c[_FLAT], abs(a1) > c[_FLAT], abs(sp) < c[_REST]
-                elif dynamics == _SOFT:  # softsign controls, the speed's hard limits
-                    a0, a1 = ax / (one + abs(ax)), ay / (one + abs(ay))
-                    free = v + c[_ACCEL] * a0
-                    sp = _clip(free, c[_LOW], top)
-                    sat0, sat1, rest = abs(a0) > c[_FLAT] or free != sp, abs(a1) > c[_FLAT], sp == zero
-                else:  # clamped (no reverse) or reversing: hard limits
-                    a0, a1 = _clip(ax, -one, one), _clip(ay, -one, one)
-                    free = v + c[_ACCEL] * a0
-                    sp = _clip(free, c[_LOW], top)
-                    sat0, sat1, rest = abs(ax) >= one or free != sp, abs(ay) >= one, sp == zero
+                a1, sp, sat0, sat1, rest = _controls(dynamics, c, ax, ay, speed[r])
                 h = heading[r] + c[_TURN] * a1
                 cos_h, sin_h, known = np.float32(math.cos(h)), np.float32(math.sin(h)), True
                 dx, dy = sp * cos_h, sp * sin_h
@@ -535,10 +532,11 @@ class PointEnv(EnvBase):
         return self._outputs.exclude("reward").clone()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        before = self._results["fitness"].copy()
+        fitness, reward = self._results["fitness"], self._reward[:, 0]
+        np.copyto(reward, fitness)  # the fitness before the step, in the reward's own buffer
         self.world.step(self._state, tensordict["action"], self._results)
         np.greater_equal(self._state.arrays.t[:, None], self.world.max_steps, out=self._done)
-        np.subtract(self._results["fitness"], before, out=self._reward[:, 0])
+        np.subtract(fitness, reward, out=reward)
         return self._outputs if self.reuse_outputs else self._outputs.clone()
 
     def _set_seed(self, seed: int | None) -> None:

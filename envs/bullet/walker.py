@@ -19,13 +19,13 @@ import pybullet
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
+from ..directions import DIRECTIONS
 from .robots import ROBOTS, RobotSpec
 
 TIMESTEP = 0.0165
 SUBSTEPS = 4
 SOLVER_ITERATIONS = 5
 TARGET = (1000.0, 0.0)
-DIRECTIONS = np.array([[math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)] for k in range(8)], np.float32)
 
 
 class WalkerEnv(gym.Env):
