@@ -1,10 +1,11 @@
 """The policy's cost per env step, beside the physics and alone: ``python -m qe.bench policy``.
 
 For the paper's 2 × 256 tanh Ant and Humanoid policies and K slots, four forms of the same K networks:
-``BoundPolicy.step`` (what the rollout loop runs: one compiled pass over the K slots' weights stored
-in × out), numpy's stacked ``matmul`` of K row vectors by the same K matrices (one BLAS product per slot;
-the loop's form before), torch's batched ``baddbmm`` on the same in × out weights (the form before that),
-and ``baddbmm`` on weights stored out × in (``torch.nn.Linear``'s layout, matrix × column vector).
+``BoundPolicy.step`` (what the rollout loop runs: one compiled pass a layer over the K slots' weights
+stored in × out, its tanh fused), numpy's stacked ``matmul`` of K row vectors by the same K matrices (one
+BLAS product per slot, numpy's tanh; the loop's form before), torch's batched ``baddbmm`` on the same
+in × out weights (the form before that), and ``baddbmm`` on weights stored out × in
+(``torch.nn.Linear``'s layout, matrix × column vector).
 Each is timed alone and between the steps of a real PyBullet world (one policy call, then K env steps of
 uniform random actions, as the loop interleaves them), where what counts is the time it adds to the bare
 physics: the policy and the physics evict each other's working sets from the core's caches. Best of
@@ -23,7 +24,7 @@ import threadpoolctl
 import torch
 
 from envs.bullet import WalkerEnv
-from qe.evaluation.policy import ACTIVATIONS, MLPPolicy
+from qe.evaluation.policy import MLPPolicy
 
 ROBOTS = ("ant", "humanoid")
 
@@ -44,7 +45,7 @@ def other_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> d
         stacked.append(
             (w.numpy().copy(), b.reshape(k, 1, n_out).numpy().copy(), np.zeros((k, 1, n_out), np.float32))
         )
-    row, tanh = obs.reshape(k, 1, -1).numpy().copy(), ACTIVATIONS["tanh"]
+    row = obs.reshape(k, 1, -1).numpy().copy()
 
     def matmul() -> None:
         h = row
@@ -52,7 +53,7 @@ def other_forms(policy: MLPPolicy, params: torch.Tensor, obs: torch.Tensor) -> d
             np.matmul(h, w, out=out)
             np.add(out, b, out=out)
             if i < last:
-                tanh(out, out=out)
+                np.tanh(out, out=out)
             h = out
 
     def run(layers: list, h: torch.Tensor, rows: bool) -> None:

@@ -8,11 +8,25 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 import torch
+from numba import types
+from numba.extending import overload
 from torch import Tensor
 
 from qe import checks
 
-ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x, out: np.maximum(x, 0.0, out=out)}  # numpy, in place
+ACTIVATIONS = {"tanh": 1, "relu": 2}  # the hidden layers' activation, as ``affine`` codes it (0: none)
+NARROW = 4  # a layer with at most this many outputs sums each one alone (``affine``)
+# float32 tanh(v) ≈ v · p(v²) / q(v²) (``tanh``): p's coefficients of v⁰, v², …, v¹², then q's of v⁰ … v⁶
+TANH_NUMERATOR = (
+    4.89352455891786e-03,
+    6.37261928875436e-04,
+    1.48572235717979e-05,
+    5.12229709037114e-08,
+    -8.60467152213735e-11,
+    2.00018790482477e-13,
+    -2.76076847742355e-16,
+)
+TANH_DENOMINATOR = (4.89352518554385e-03, 2.26843463243900e-03, 1.18534705686654e-04, 1.19825839466702e-06)
 
 
 class MLPPolicy:
@@ -82,12 +96,12 @@ class BoundPolicy:
 
     ``step()`` reads the observations from ``input`` (K, obs_dim, numpy) and writes the actions into
     ``actions`` (K, act_dim, a tensor over numpy memory). A layer is one compiled pass over the K slots'
-    weights (``affine``: each weight read once, in memory order), one in-place activation (numpy's), on
-    buffers made once. Each output is summed over the inputs in their order, in the dtype, with no fused
-    multiply-add, whatever the CPU: the same bits on every machine and for every K, where BLAS picks its
-    kernel (and so its rounding) by the CPU. It costs about what one BLAS product per slot costs for the
-    point robot's 503 small networks, less for one large one, and far less than torch's batched
-    ``baddbmm`` (``python -m qe.bench policy`` and ``point`` measure them).
+    weights with its activation applied as each slot's outputs are made (``affine``: each weight read
+    once, in memory order), on buffers made once. Each output is summed over the inputs in their order, in
+    the dtype, with no fused multiply-add, and tanh is one fixed formula (``tanh``), whatever the CPU: the
+    same bits on every machine and for every K, where BLAS and numpy pick their kernels (and so their
+    rounding) by the CPU. ``python -m qe.bench policy`` and ``point`` time it against numpy's and torch's
+    batched products and against one pass reading the weights.
     """
 
     def __init__(self, policy: MLPPolicy, slots: int, dtype: torch.dtype = torch.float32) -> None:
@@ -116,9 +130,7 @@ class BoundPolicy:
         h = self.input
         last = len(self._layers) - 1
         for i, (w, b, out) in enumerate(self._layers):
-            affine(h, w, b, out)
-            if i < last:
-                self._act(out, out=out)
+            affine(h, w, b, out, self._act if i < last else 0)
             h = out
         return self.actions
 
@@ -128,20 +140,77 @@ class BoundPolicy:
         return self.step()
 
 
-@numba.njit(cache=True, nogil=True, boundscheck=False)
-def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """out[k] = x[k] @ w[k] + b[k] for every slot k: x (K, in), w (K, in, out), b and out (K, out).
+def _tanh(v: float) -> float:
+    """The scalar tanh of compiled code (``_tanh_compiled``); ``tanh`` is its ufunc."""
+    return math.tanh(v)
+
+
+@overload(_tanh, jit_options={"error_model": "numpy"})
+def _tanh_compiled(v):  # noqa: ANN001, ANN202 - numba's typing hook
+    if v != types.float32:
+        return lambda v: math.tanh(v)
+    clamp, tiny = np.float32(7.90531110763549805), np.float32(4e-4)
+    a1, a3, a5, a7, a9, a11, a13 = (np.float32(c) for c in TANH_NUMERATOR)
+    b0, b2, b4, b6 = (np.float32(c) for c in TANH_DENOMINATOR)
+
+    def rational(v):  # noqa: ANN001, ANN202
+        t = min(max(v, -clamp), clamp)
+        t2 = t * t
+        p = t2 * (t2 * (t2 * (t2 * (t2 * (t2 * a13 + a11) + a9) + a7) + a5) + a3) + a1
+        q = t2 * (t2 * (t2 * b6 + b4) + b2) + b0
+        return v if abs(v) < tiny else t * p / q
+
+    return rational
+
+
+@numba.vectorize(["float32(float32)", "float64(float64)"], cache=True)
+def tanh(v: float) -> float:
+    """tanh, the same bits on every CPU (the policies' hidden activation): in float32 Eigen's rational
+    approximation (TensorFlow's and XLA's: v · p(v²) / q(v²) of degrees 13 and 6 on v clamped to ±7.9053,
+    v itself where |v| < 4e-4), within 7 ulp of tanh with |tanh| ≤ 1, compiled to one branch-free vector
+    stream where numpy's tanh is a kernel picked by the CPU; in float64 the C library's."""
+    return _tanh(v)
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray, activation: int) -> None:
+    """out[k] = σ(x[k] @ w[k] + b[k]) for every slot k: x (K, in), w (K, in, out), b and out (K, out);
+    σ by ``activation``: 0 none, 1 ``tanh``, 2 relu.
 
     Each output accumulates x[k, i] · w[k, i, j] for i = 0, 1, … in the arrays' dtype, then adds the bias:
-    the summation order is fixed (the compiler vectorises across outputs, never across the sum), so the
-    result does not depend on the CPU's vector width or on K."""
+    the summation order is fixed, so the result does not depend on the CPU's vector width or on K. Wide
+    layers vectorise across the outputs (a slot's sums in one buffer, four inputs added a pass); a layer
+    of at most ``NARROW`` outputs sums each alone in a register, since across so few outputs every step
+    would wait on the last (``python -m qe.bench point`` times the whole forward)."""
     n_in, n_out = w.shape[1], w.shape[2]
     acc = np.empty(n_out, w.dtype)  # one slot's sums: a buffer the compiler knows aliases nothing
+    zero = w.dtype.type(0)
     for k in range(w.shape[0]):
-        acc[:] = 0
-        for i in range(n_in):
-            xi = x[k, i]
+        if n_out <= NARROW:
             for j in range(n_out):
-                acc[j] += xi * w[k, i, j]
-        for j in range(n_out):
-            out[k, j] = acc[j] + b[k, j]
+                s = zero
+                for i in range(n_in):
+                    s += x[k, i] * w[k, i, j]
+                acc[j] = s
+        else:
+            acc[:] = 0
+            quads = n_in - n_in % 4
+            for i in range(0, quads, 4):  # four inputs a pass, added in order: a quarter of the round trips
+                x0, x1, x2, x3 = x[k, i], x[k, i + 1], x[k, i + 2], x[k, i + 3]
+                for j in range(n_out):
+                    p0, p1 = x0 * w[k, i, j], x1 * w[k, i + 1, j]
+                    p2, p3 = x2 * w[k, i + 2, j], x3 * w[k, i + 3, j]
+                    acc[j] = acc[j] + p0 + p1 + p2 + p3
+            for i in range(quads, n_in):
+                xi = x[k, i]
+                for j in range(n_out):
+                    acc[j] += xi * w[k, i, j]
+        if activation == 1:
+            for j in range(n_out):
+                out[k, j] = _tanh(acc[j] + b[k, j])
+        elif activation == 2:
+            for j in range(n_out):
+                out[k, j] = max(acc[j] + b[k, j], zero)
+        else:
+            for j in range(n_out):
+                out[k, j] = acc[j] + b[k, j]

@@ -1,8 +1,10 @@
+import math
+
 import numpy as np
 import pytest
 import torch
 
-from qe.evaluation.policy import MLPPolicy, affine
+from qe.evaluation.policy import ACTIVATIONS, MLPPolicy, affine, tanh
 
 
 @pytest.mark.parametrize(
@@ -79,17 +81,37 @@ def test_a_policy_gives_the_same_bits_in_any_slot_of_any_slot_count(obs_dim, act
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
-@pytest.mark.parametrize("k, n_in, n_out", [(503, 5, 32), (3, 32, 32), (1, 256, 17), (2, 7, 1)])
+@pytest.mark.parametrize(
+    "k, n_in, n_out", [(503, 5, 32), (3, 32, 32), (1, 256, 17), (2, 7, 1), (4, 6, 4), (2, 3, 9), (3, 9, 5)]
+)
 def test_affine_sums_in_input_order_with_no_fused_multiply_add(dtype, k, n_in, n_out):
-    """The documented order, bit for bit: numpy's separate multiplies and adds, input by input, then the
-    bias (a fused multiply-add or a sum reordered for the vector width changes the last bits)."""
+    """The documented order, bit for bit, wide or narrow, whatever n_in is modulo 4: numpy's separate
+    multiplies and adds, input by input, then the bias (a fused multiply-add or a sum reordered for the
+    vector width changes the last bits); then the activation, applied to those sums."""
     rng = np.random.default_rng(n_in)
     x, w, b = (
         rng.standard_normal(shape).astype(dtype) for shape in ((k, n_in), (k, n_in, n_out), (k, n_out))
     )
-    out = np.full((k, n_out), np.nan, dtype)
-    affine(x, w, b, out)
     expected = np.zeros((k, n_out), dtype)
     for i in range(n_in):
         expected = expected + x[:, i, None] * w[:, i, :]
-    assert np.array_equal(out, expected + b)
+    expected = expected + b
+    for code, activate in ((0, lambda z: z), (ACTIVATIONS["tanh"], tanh), (ACTIVATIONS["relu"], np.fmax)):
+        out = np.full((k, n_out), np.nan, dtype)
+        affine(x, w, b, out, code)
+        assert np.array_equal(
+            out, activate(expected) if code != ACTIVATIONS["relu"] else np.fmax(expected, 0)
+        )
+
+
+def test_tanh_is_within_7_ulp_bounded_and_odd_in_float32_and_exact_in_float64():
+    v = np.concatenate([np.linspace(-12, 12, 400_001), np.geomspace(1e-9, 12, 100_000)]).astype(np.float32)
+    v = np.concatenate([v, -v, [0.0, np.inf, -np.inf]]).astype(np.float32)
+    exact = np.tanh(v.astype(np.float64))
+    got = tanh(v)
+    assert got.dtype == np.float32
+    ulp = np.abs(got - exact) / np.spacing(np.abs(exact).astype(np.float32))
+    assert ulp.max() <= 7.0
+    assert np.abs(got).max() <= 1.0 and np.array_equal(tanh(-v), -got)
+    some = v[::97].astype(np.float64)
+    assert np.array_equal(tanh(some), [math.tanh(x) for x in some])  # float64: the C library's
