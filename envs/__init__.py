@@ -4,7 +4,7 @@ PyBullet robots (the paper's tasks, ``envs.bullet``): ``qe/Ant-v0``, ``qe/Humano
 ``qe/DirectionalAnt-v0``, ``qe/DirectionalHumanoid-v0``, ``qe/DeceptiveAnt-v0``, ``qe/DeceptiveHumanoid-v0``.
 MuJoCo robots (gymnasium's ``Ant-v5`` and ``Humanoid-v5`` with the same semantics, ``envs.mujoco``; the
 ``[mujoco]`` extra): ``qe/MujocoAnt-v0``, ``qe/MujocoHumanoid-v0``, ``qe/DirectionalMujocoAnt-v0``,
-``qe/DirectionalMujocoHumanoid-v0``, ``qe/DeceptiveMujocoHumanoid-v0``.
+``qe/DirectionalMujocoHumanoid-v0``, ``qe/DeceptiveMujocoHumanoid-v0``, ``qe/MujocoAntMaze-v0``.
 Point robots (fast, vectorised): ``PointEnv`` (TorchRL, a batch of robots) and gymnasium ids
 ``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``: the robot as the project's configs
 set it (``conf/base/point.yaml``, the trap of ``conf/env/deceptive_point.yaml``), read from them.
@@ -48,6 +48,7 @@ for _robot in ("Ant", "Humanoid"):
     _IDS[f"qe/Mujoco{_robot}-v0"] = (_MUJOCO, {"robot": _robot.lower()})
     _IDS[f"qe/DirectionalMujoco{_robot}-v0"] = (_MUJOCO, {"robot": _robot.lower(), "directional": True})
 _IDS["qe/DeceptiveMujocoHumanoid-v0"] = (_MUJOCO, {"robot": "humanoid", "deceptive": True})
+_IDS["qe/MujocoAntMaze-v0"] = (_MUJOCO, {"robot": "ant", "maze": True})
 for _id, (_entry, _kwargs) in _IDS.items():
     if _id not in registry:
         register(id=_id, entry_point=_entry, kwargs=_kwargs)

@@ -23,10 +23,10 @@ Five dynamics (``dynamics``):
   reverse). A robot at rest whose throttle is at or below zero sees the same observation at every step and
   never moves, under every perturbation small enough: a flat region with no gradient, which the paper's
   robots lack.
-- ``reversing_unicycle`` (the configs'): the clamped robot with a speed within [−``speed``, ``speed``]:
+- ``reversing_unicycle``: the clamped robot with a speed within [−``speed``, ``speed``]:
   a throttle below zero drives it backwards, so no robot stays at rest under it; its actions are still
   clipped (a throttle and a steering both beyond ±1 on every step give every offspring one path).
-- ``soft_reversing_unicycle``: the reversing robot with each control passed through softsign,
+- ``soft_reversing_unicycle`` (the configs'): the reversing robot with each control passed through softsign,
   a / (1 + |a|), in place of the clip: a motor's torque saturating smoothly, with no flat tail (the action
   keeps moving with the policy's output at any size it reaches, where float32 tanh is exactly ±1 past
   |a| ≈ 9); the speed's hard limits and the reverse gear stay.

@@ -6,7 +6,7 @@ task:
   make_env:
     _target_: envs.PointEnv
     _partial_: true
-    dynamics: reversing_unicycle  # reversing_unicycle: hard limits, a reverse gear | soft_reversing_unicycle: the same with softsign controls | clamped_unicycle: hard limits, no reverse (rests under a negative throttle; the earlier studies') | unicycle: tanh controls, speed with momentum both ways | velocity: the earliest free robot
+    dynamics: soft_reversing_unicycle  # soft_reversing_unicycle: hard speed limits, a reverse gear, softsign controls | reversing_unicycle: the same with clipped controls | clamped_unicycle: hard limits, no reverse (rests under a negative throttle; the earlier studies') | unicycle: tanh controls, speed with momentum both ways | velocity: the earliest free robot
     max_steps: 350        # steps per episode; the reach is max_steps × speed = 35 m, the paper's Humanoid's walk
     speed: 0.1            # top speed, metres per step
     accel: 0.01           # unicycle: speed += accel × (throttle − speed / top speed) a step, a 10-step time constant; clamped: the most it changes a step

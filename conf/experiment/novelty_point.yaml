@@ -13,7 +13,7 @@ progress: false
 env:
   task:
     make_env:
-      dynamics: clamped_unicycle  # the robot this study was measured on (the configs' is reversing_unicycle: docs/studies/fall-back.md)
+      dynamics: clamped_unicycle  # the robot this study was measured on (the configs' is soft_reversing_unicycle: docs/studies/fall-back.md)
     batch_size: 1005      # every episode of a generation in one wave (one worker per job); changes the speed only
 hydra:
   sweeper:

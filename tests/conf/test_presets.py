@@ -71,7 +71,7 @@ def test_the_fall_back_preset_keeps_every_generation_of_es_and_qe_es_with_the_ro
         cfg = compose("config", overrides=["+experiment=fall_back", "objective=quality_evolvability"])
         settings(cfg)
         assert (cfg.env.name, cfg.population, cfg.generations) == ("deceptive_point", 1000, 200)
-        assert cfg.output.population_every == 1 and cfg.env.task.make_env.dynamics == "reversing_unicycle"
+        assert cfg.output.population_every == 1 and cfg.env.task.make_env.dynamics == "soft_reversing_unicycle"
         assert set(cfg.env.task.extra_keys) == {"escaped", "outside", "distance", "throttle_saturated",
                                                 "steer_saturated", "at_rest"}  # fmt: skip
 
@@ -102,7 +102,7 @@ def test_the_directional_preset_runs_es_and_qe_es_on_the_configs_robot():
         cfg = compose("config", overrides=["+experiment=directional", "objective=quality_evolvability"])
         settings(cfg)
         assert (cfg.env.name, cfg.population, cfg.generations) == ("directional_point", 1000, 200)
-        assert cfg.env.task.make_env.directional and cfg.env.task.make_env.dynamics == "reversing_unicycle"
+        assert cfg.env.task.make_env.directional and cfg.env.task.make_env.dynamics == "soft_reversing_unicycle"
 
 
 def test_trap_sweep_grid_spans_the_paper_trap_to_the_wide_one():
@@ -150,6 +150,6 @@ def test_novelty_presets_compare_conti_et_als_methods_with_es_and_qe_es(preset):
 @pytest.mark.parametrize("preset", ["study_point", "trap_sweep", "novelty_point"])
 def test_the_earlier_point_studies_keep_the_robot_they_were_measured_on(preset):
     with initialize_config_module("conf", version_base="1.3"):
-        assert compose("config").env.task.make_env.dynamics == "reversing_unicycle"
+        assert compose("config").env.task.make_env.dynamics == "soft_reversing_unicycle"
         cfg = compose("config", overrides=[f"+experiment={preset}"])
         assert cfg.env.task.make_env.dynamics == "clamped_unicycle"

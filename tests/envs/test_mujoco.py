@@ -10,7 +10,7 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 import envs  # noqa: E402, F401  (registers the ids)
-from envs.mujoco import CONTI_TRAP, MujocoTask  # noqa: E402
+from envs.mujoco import ANT_MAZE, CONTI_TRAP, MAZE_GOAL, MAZE_START, MujocoTask  # noqa: E402
 from tests.conftest import FAST, ROOT, run_cli  # noqa: E402
 
 
@@ -29,8 +29,11 @@ def test_every_mujoco_id_reports_fitness_and_bc_of_the_robots_position(env_id):
     obs, info = final(env, np.zeros(env.action_space.shape), 20)
     xy = np.array([info["x_position"], info["y_position"]], np.float32)
     assert np.array_equal(info["bc"], xy) and info["bc"].dtype == np.float32
-    direction = info.get("direction", np.array([1.0, 0.0], np.float32))
-    assert info["fitness"] == pytest.approx(float(xy @ direction))
+    if env_id == "qe/MujocoAntMaze-v0":  # minus the distance to the goal
+        assert info["fitness"] == pytest.approx(-float(np.hypot(*(xy - MAZE_GOAL))))
+    else:
+        direction = info.get("direction", np.array([1.0, 0.0], np.float32))
+        assert info["fitness"] == pytest.approx(float(xy @ direction))
     assert obs.shape == env.observation_space.shape
     env.close()
 
@@ -58,28 +61,64 @@ def test_an_episode_is_a_pure_function_of_its_seed():
     assert np.array_equal(np.array(runs[0]), np.array(runs[1]))
 
 
-def test_the_trap_is_contis_three_boxes_and_stops_the_humanoid():
-    env = MujocoTask("humanoid", deceptive=True)
-    env.reset(seed=0)
+def walls_and_contacts(env, x=None, y=None):
+    """The model's wall geoms, and the geoms in contact once the torso is put at (x, y) at rest."""
     model, data = env.unwrapped.model, env.unwrapped.data
     walls = [
         g
         for g in range(model.ngeom)
-        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("trap")
+        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "").startswith("wall")
     ]
-    assert [tuple(model.geom_pos[g][:2]) for g in walls] == [(x, y) for x, y, _, _ in CONTI_TRAP]
-    assert [tuple(model.geom_size[g][:2]) for g in walls] == [(hx, hy) for _, _, hx, hy in CONTI_TRAP]
     qpos = data.qpos.copy()
-    qpos[0] = 5.3  # the torso put just in front of the front wall's face (x = 5.4)
+    qpos[0] = qpos[0] if x is None else x
+    qpos[1] = qpos[1] if y is None else y
     env.unwrapped.set_state(qpos, np.zeros_like(data.qvel))
     mujoco.mj_forward(model, data)
     touching = {data.contact[k].geom1 for k in range(data.ncon)} | {
         data.contact[k].geom2 for k in range(data.ncon)
     }
+    return model, walls, touching
+
+
+def test_the_trap_is_contis_three_boxes_and_stops_the_humanoid():
+    env = MujocoTask("humanoid", deceptive=True)
+    env.reset(seed=0)
+    model, walls, touching = walls_and_contacts(env, x=5.3)  # just in front of the front wall (x = 5.4)
+    assert [tuple(model.geom_pos[g][:2]) for g in walls] == [(x, y) for x, y, _, _ in CONTI_TRAP]
+    assert [tuple(model.geom_size[g][:2]) for g in walls] == [(hx, hy) for _, _, hx, hy in CONTI_TRAP]
     assert walls[0] in touching
     assert env.geometry["boxes"][0] == [5.4, 5.6, -1.5, 1.5]
     _, info = env.reset(seed=0)
     assert info["escaped"] == np.False_
+
+
+def test_the_ant_maze_is_me_es_walls_start_clock_and_length():
+    env = gym.make("qe/MujocoAntMaze-v0")
+    _, info = env.reset(seed=3)
+    assert np.abs(info["bc"] - MAZE_START).max() < 0.2 and env.unwrapped.dt == pytest.approx(0.025)
+    model, walls, touching = walls_and_contacts(env)
+    assert [tuple(model.geom_pos[g][:2]) for g in walls] == [(x, y) for x, y, _, _ in ANT_MAZE]
+    assert [tuple(model.geom_size[g][:2]) for g in walls] == [(hx, hy) for _, _, hx, hy in ANT_MAZE]
+    assert not touching & set(walls)
+    _, _, touching = walls_and_contacts(env, x=9.5, y=-15.0)  # beside the inner wall at x = 10
+    assert walls[6] in touching
+    geometry = (
+        env.unwrapped.geometry if hasattr(env.unwrapped, "geometry") else env.get_wrapper_attr("geometry")
+    )
+    assert geometry["goal"] == list(MAZE_GOAL) and len(geometry["boxes"]) == len(ANT_MAZE)
+    env.reset(seed=3)
+    rng, steps = np.random.default_rng(0), 0
+    while True:  # full torques at random: the Ant tumbles, and the episode still runs its 3,000 steps
+        _, _, terminated, truncated, info = env.step(rng.choice([-1.0, 1.0], 8))
+        steps += 1
+        if terminated or truncated:
+            break
+    assert steps == 3000 and truncated and not terminated
+
+
+def test_the_maze_is_the_ants_alone():
+    with pytest.raises(ValueError, match="maze=True is the Ant's maze alone"):
+        MujocoTask("humanoid", maze=True)
 
 
 def test_actions_past_the_bounds_act_as_the_bounds():

@@ -30,7 +30,7 @@ WIDE = TrapShape(opening=0.1, depth=0.3, width=0.7)  # the earlier point robot's
 VELOCITY = {"dynamics": "velocity", "max_steps": 100}
 
 
-CLAMPED = {"dynamics": "clamped_unicycle"}  # the configs' robot, named where a test is about its limits
+CLAMPED = {"dynamics": "clamped_unicycle"}  # the earlier studies' robot, where a test is about its limits
 SMOOTH = {"dynamics": "unicycle"}
 DIAGNOSED = {"diagnostics": True}  # the distance, outside and saturation shares reported
 
@@ -41,6 +41,9 @@ def steer_towards(env, headings):
     steer = ((headings - h) / env.world.turn_rate).clamp(-1.0, 1.0)
     if env.world.dynamics == "unicycle":  # through tanh: full throttle, and the steer that gives ``steer``
         return torch.stack([torch.full_like(h, 10.0), torch.atanh(steer.clamp(-0.999999, 0.999999))], dim=1)
+    if env.world.dynamics == "soft_reversing_unicycle":  # through softsign a / (1 + |a|): its inverse
+        steer = steer.clamp(-0.9999, 0.9999)
+        return torch.stack([torch.full_like(h, 1e4), steer / (1 - steer.abs())], dim=1)
     return torch.stack([torch.ones_like(h), steer], dim=1)
 
 

@@ -1,21 +1,20 @@
 """The deceptive point robot's outcome, as the fall-back study measured it (docs/studies/fall-back.md).
 
-In the study (the configs' robot, ``reversing_unicycle``; the paper-proportioned trap, P = 1,000, σ 0.02,
-200 generations, seeds 0–9), ES stayed pinned at the front wall in every seed (never more than 0.2% of a
-generation past it), while QE-ES got a majority past the wall in every seed, in 6 of them within
-15 generations. The check reruns the first 30 generations of seeds 0–2 (one worker, one wave of 1,005
-robots), one test per seed so that the suite's processes share them, with ``portable=true``: the AVX2
-kernels, so the same numbers on any x86-64 machine with AVX2 (the study ran with one machine's native
-kernels; a second machine's gave QE-ES seed 1 another path). Measured at generation 29 under
-``portable=true`` (on an AMD EPYC without AVX-512), with the compiled world and policy products (numba:
-the C library's cos and sin, sums in input order), asserted with a margin of 2.5× or more:
+In the study (the configs' robot, ``soft_reversing_unicycle``; the paper-proportioned trap, P = 1,000,
+σ 0.02, 200 generations, seeds 0–9), ES stayed pinned at the front wall in every seed (never more than
+0.1% of a generation past it), while QE-ES got a majority past the wall in every seed, in 6 of them
+within 20 generations. The check reruns the first 30 generations of seeds 0–2 (one worker, one wave of
+1,005 robots), one test per seed so that the suite's processes share them, with ``portable=true``: the
+AVX2 kernels, so the same numbers on any x86-64 machine with AVX2 (the study ran with one machine's
+native kernels). Measured at generation 29 under ``portable=true`` (on an AMD EPYC without AVX-512), with
+the compiled world and policies (numba: the C library's cos and sin, sums in input order, Eigen's
+rational tanh), asserted with a margin of 2.5× or more:
 
-- ES, seeds 0–2: largest escaped fraction 0.002, 0, 0.001 (asserted ≤ 0.01); population mean fitness
-  5.450 in each (pinned at the wall; asserted ≥ 5.4); evolvability 0.020, 0.033, 0.024 (asserted ≤ 0.2):
-  the study's numbers to the digits given.
-- QE-ES, seeds 0–2: largest escaped fraction within 30 generations 0.760, 0.951, 0.799, first above a
-  quarter at generations 13, 12 and 8 (asserted ≥ 0.25); evolvability 634, 300, 549, that is 32,511×,
-  9,105× and 22,642× ES's of the same seed (asserted ≥ 100×).
+- ES, seeds 0–2: largest escaped fraction 0.001, 0, 0.001 (asserted ≤ 0.01); population mean fitness
+  5.450 in each (pinned at the wall; asserted ≥ 5.4); evolvability 0.019, 0.029, 0.028 (asserted ≤ 0.2).
+- QE-ES, seeds 0–2: largest escaped fraction within 30 generations 0.909, 0.738, 0.819, first above a
+  quarter at generations 16, 17 and 9 (asserted ≥ 0.25); evolvability 438, 606, 555, that is 23,598×,
+  21,100× and 19,782× ES's of the same seed (asserted ≥ 100×).
 """
 
 import json
