@@ -1,19 +1,21 @@
 """Training throughput against the physics: ``python -m qe.bench throughput``.
 
-In one run, for each robot (the Ant and the Humanoid): (1) real training generations of ES (episodes of
-``--steps``, 1000 by default, falls not ending them, so the work is fixed; ``--episodes`` per worker) with 1
-and 2 workers, as env-steps/s over the generations after the first (the first, a process's warm-up, is not
-timed), the slot count K chosen by ``batch_size: auto`` (or ``--batch``), and the 2-worker runs'
-``eval_balance`` (mean busy / longest busy rank: what waiting for the last rank leaves); (2) the bare
-``env.step`` loop of the same robot on as many cores, one process per core, replaying the very episodes of
-the timed generations of the 1-worker run (same reset seeds and actions, so the same physics; the physics'
-cost depends on the actions), the same episodes K at a time in K worlds stepped in turn as a worker steps
-its K slots (what interleaving the worlds costs the physics, without any policy or wrapper), and for
-reference uniform random actions on one core; (3) once, the non-rollout part of a generation at paper scale
-(P = 10,000, 82,193 parameters: noise offsets, episode seeds, scores, NSGA-II ranking, gradient, Adam,
-metrics) on one core; (4) peak RSS per worker and the bytes all ranks send per generation, for the robot
-runs and for one P = 10,000 point-robot generation; (5) with ``--sweep 1,2,4``: the 1-worker training rate
-with each of those slot counts on the same population, against the same bare rate.
+In one run, for each robot (the PyBullet Ant and Humanoid; ``--robots mujoco_ant,mujoco_humanoid`` for
+gymnasium's MuJoCo ones, or any mix): (1) real training generations of ES (episodes of ``--steps``, 1000 by
+default, falls not ending them, so the work is fixed; ``--episodes`` per worker) with 1 and 2 workers, as
+env-steps/s over the generations after the first (the first, a process's warm-up, is not timed), the slot
+count K chosen by ``batch_size: auto`` (or ``--batch``), and the 2-worker runs' ``eval_balance`` (mean busy /
+longest busy rank: what waiting for the last rank leaves); (2) the bare physics loop of the same robot on as
+many cores, one process per core (the PyBullet robots' own ``env.step``; for the MuJoCo robots bare
+``mujoco.mj_step`` at the env's frame skip, no gymnasium), replaying the very episodes of the timed
+generations of the 1-worker run (same reset seeds and actions, so the same physics; the physics' cost depends
+on the actions), the same episodes K at a time in K worlds stepped in turn as a worker steps its K slots (what
+interleaving the worlds costs the physics, without any policy or wrapper), and for reference uniform random
+actions on one core; (3) once, the non-rollout part of a generation at paper scale (P = 10,000, 82,193
+parameters: noise offsets, episode seeds, scores, NSGA-II ranking, gradient, Adam, metrics) on one core; (4)
+peak RSS per worker and the bytes all ranks send per generation, for the robot runs and for one P = 10,000
+point-robot generation; (5) with ``--sweep 1,2,4``: the 1-worker training rate with each of those slot counts
+on the same population, against the same bare rate.
 Training and bare rates are the best of ``--rounds`` interleaved rounds (``robot_figures``).
 ``ratio_1w`` and ``scaling_2w`` are the smaller of the robots'. Prints a table, then one JSON line.
 """
@@ -31,6 +33,7 @@ import numpy as np
 import torch
 from hydra import compose, initialize_config_module
 
+import envs
 from envs.bullet import WalkerEnv
 from objectives import Fitness, VarianceEvolvability
 from qe.algorithm.noise import NoiseTable
@@ -70,26 +73,68 @@ class RecordingGymEnv(BatchedGymEnv):
 RECORDED: list[tuple[int, list[np.ndarray]]] = []
 
 
+def make_recording_env(
+    num_envs: int, env_id: str, info_keys, outcome=None, gym_kwargs: dict | None = None, **kwargs
+) -> RecordingGymEnv:
+    """``make_gym_env``'s env, recording (the configs' ``make_env`` target for the recording rerun)."""
+    return RecordingGymEnv(num_envs, env_id, info_keys, outcome, **dict(gym_kwargs or {}), **kwargs)
+
+
 def training_episodes(robot: str, generations: int, batch: int, episodes: int, steps: int) -> list:
     """(reset seed, actions) of every episode of the timed generations of the 1-worker benchmark run,
     recorded in a rerun of it (the run is deterministic), so the bare loop can replay exactly the physics
     that training did. The first generation's ``episodes`` episodes come first, and are left out."""
     RECORDED.clear()
-    extra = [f"env.task.make_env._target_={__name__}.RecordingGymEnv"]
+    extra = [f"env.task.make_env._target_={__name__}.make_recording_env"]
     training_rate(robot, 1, generations, str(batch), episodes, steps, extra)
     stepped = [(seed, np.stack(actions)) for seed, actions in RECORDED if actions]
     return stepped[episodes:]
 
 
+class BareMujoco:
+    """A MuJoCo robot's bare physics: gymnasium's reset (its seeded initial state), then each step the
+    actions written to ``ctrl`` (MuJoCo clamps them to the actuators' range, as the env's clip does) and
+    ``mj_step`` ``frame_skip`` times, nothing else."""
+
+    def __init__(self, robot: str) -> None:
+        import mujoco
+
+        from envs.mujoco import MujocoTask
+
+        kwargs = dict(envs.registry_kwargs(envs.MUJOCO_ENVS[robot]))
+        self._env = MujocoTask(**kwargs, terminate_when_unhealthy=False, max_episode_steps=10**9)
+        inner = self._env.unwrapped
+        self._model, self._data, self._skip, self._mj_step = (
+            inner.model,
+            inner.data,
+            inner.frame_skip,
+            mujoco.mj_step,
+        )
+
+    def reset(self, seed: int) -> None:
+        self._env.reset(seed=seed)
+
+    def step(self, action: np.ndarray) -> None:
+        self._data.ctrl[:] = action
+        self._mj_step(self._model, self._data, nstep=self._skip)
+
+
+def physics(robot: str):
+    """The robot's bare physics loop, stepped as ``_bare_rate`` steps it."""
+    if robot in envs.MUJOCO_ENVS:
+        return BareMujoco(robot)
+    return WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
+
+
 def _bare_rate(robot: str, episodes: list[tuple[int, np.ndarray]], worlds: int = 1) -> float:
-    """env.step rate replaying ``episodes``, ``worlds`` at a time in as many envs stepped in turn (as
+    """Bare physics rate replaying ``episodes``, ``worlds`` at a time in as many envs stepped in turn (as
     a worker steps its slots): ``worlds > 1`` measures what interleaving the worlds costs the physics."""
     torch.set_num_threads(1)
-    envs = [WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9) for _ in range(worlds)]
+    envs_ = [physics(robot) for _ in range(worlds)]
     steps, seconds = 0, 0.0
     for start in range(0, len(episodes), worlds):
         part = episodes[start : start + worlds]
-        batch = list(zip(envs[: len(part)], part, strict=True))
+        batch = list(zip(envs_[: len(part)], part, strict=True))
         for env, (seed, _) in batch:
             env.reset(seed=seed)
         t0 = time.perf_counter()
@@ -116,11 +161,14 @@ def training_rate(
     after the first, bytes sent, peak RSS and the slot count."""
     torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
     population = episodes * workers - 2
+    if robot in envs.MUJOCO_ENVS:  # gymnasium's own switches: no early end, its time limit at ``steps``
+        no_falls = ["+env.kwargs.terminate_when_unhealthy=false", f"+env.kwargs.max_episode_steps={steps}"]
+    else:
+        no_falls = ["+env.task.make_env.terminate_on_fall=false"]
     overrides = [
         "objective=es", f"env={robot}", f"workers={workers}", f"population={population}",
         f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
-        f"env.task.batch_size={batch}", "+env.task.make_env.terminate_on_fall=false",
-        f"env.task.max_steps={steps}", *extra,
+        f"env.task.batch_size={batch}", *no_falls, f"env.task.max_steps={steps}", *extra,
     ]  # fmt: skip
     with initialize_config_module("conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)

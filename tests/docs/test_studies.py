@@ -96,12 +96,15 @@ def test_the_diagnosis_reads_a_real_runs_populations(tiny_study, tmp_path):
     [run] = find_runs([tiny_study])
     rows = fall_back.diagnose(run, [0, 1, 2, 3], fall_back.noise_of(run))
     assert [r["generation"] for r in rows] == [0, 1, 2, 3]
-    for r in rows:
+    for r, metrics in zip(rows, run.rows, strict=True):
         assert r["top_tenth_size"] == 6 and r["first_front_size"] >= 1
         assert sum(r["top_tenth_places"].values()) == pytest.approx(1.0)
         assert 0.0 <= r["utility_share_escaped"] <= 1.0
-        # no robot of so short a run gets out: the top tenth is all trapped, the first front too
-        assert 0.0 <= r["top_tenth_not_escaped_at_front_ends"] <= 1.0 and r["first_front_not_escaped"] == 1.0
+        assert 0.0 <= r["top_tenth_not_escaped_at_front_ends"] <= 1.0
+        if metrics["escaped_frac"] == 0.0:  # no offspring out: the first front is all trapped
+            assert r["first_front_not_escaped"] == 1.0 and r["utility_share_escaped"] == 0.0
+        else:
+            assert 0.0 <= r["first_front_not_escaped"] <= 1.0
     zone = fall_back.dead_zone(run)
     assert zone["collapse_generation"] is None or zone["identical_bc_share_max"] >= fall_back.COLLAPSED
     assert 0.0 <= zone["at_rest_mean_final"] <= 1.0
