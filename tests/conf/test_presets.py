@@ -71,7 +71,8 @@ def test_the_fall_back_preset_keeps_every_generation_of_es_and_qe_es_with_the_ro
         cfg = compose("config", overrides=["+experiment=fall_back", "objective=quality_evolvability"])
         settings(cfg)
         assert (cfg.env.name, cfg.population, cfg.generations) == ("deceptive_point", 1000, 200)
-        assert cfg.output.population_every == 1 and cfg.env.task.make_env.dynamics == "soft_reversing_unicycle"
+        assert cfg.output.population_every == 1
+        assert cfg.env.task.make_env.dynamics == "soft_reversing_unicycle"
         assert set(cfg.env.task.extra_keys) == {"escaped", "outside", "distance", "throttle_saturated",
                                                 "steer_saturated", "at_rest"}  # fmt: skip
 
@@ -102,7 +103,8 @@ def test_the_directional_preset_runs_es_and_qe_es_on_the_configs_robot():
         cfg = compose("config", overrides=["+experiment=directional", "objective=quality_evolvability"])
         settings(cfg)
         assert (cfg.env.name, cfg.population, cfg.generations) == ("directional_point", 1000, 200)
-        assert cfg.env.task.make_env.directional and cfg.env.task.make_env.dynamics == "soft_reversing_unicycle"
+        make_env = cfg.env.task.make_env
+        assert make_env.directional and make_env.dynamics == "soft_reversing_unicycle"
 
 
 def test_trap_sweep_grid_spans_the_paper_trap_to_the_wide_one():
