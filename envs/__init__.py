@@ -55,8 +55,6 @@ for _id, (_entry, _kwargs) in _IDS.items():
 
 BULLET_IDS = [i for i, (entry, _) in _IDS.items() if entry == _WALKER]
 MUJOCO_IDS = [i for i, (entry, _) in _IDS.items() if entry == _MUJOCO]
-#: the MuJoCo robots' env configs (``conf/env``) and their ids
-MUJOCO_ENVS = {"mujoco_ant": "qe/MujocoAnt-v0", "mujoco_humanoid": "qe/MujocoHumanoid-v0"}
 
 
 def registry_kwargs(env_id: str) -> dict:

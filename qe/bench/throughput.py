@@ -23,6 +23,7 @@ Training and bare rates are the best of ``--rounds`` interleaved rounds (``robot
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import multiprocessing as mp
 import resource
@@ -101,7 +102,7 @@ class BareMujoco:
 
         from envs.mujoco import MujocoTask
 
-        kwargs = dict(envs.registry_kwargs(envs.MUJOCO_ENVS[robot]))
+        kwargs = dict(envs.registry_kwargs(env_id(robot)))
         self._env = MujocoTask(**kwargs, terminate_when_unhealthy=False, max_episode_steps=10**9)
         inner = self._env.unwrapped
         self._model, self._data, self._skip, self._mj_step = (
@@ -119,9 +120,16 @@ class BareMujoco:
         self._mj_step(self._model, self._data, nstep=self._skip)
 
 
+@functools.cache
+def env_id(robot: str) -> str:
+    """The gymnasium id of the env config ``robot`` (``conf/env/<robot>.yaml``)."""
+    with initialize_config_module("conf", version_base="1.3"):
+        return str(compose("config", overrides=[f"env={robot}"]).env.id)
+
+
 def physics(robot: str):
     """The robot's bare physics loop, stepped as ``_bare_rate`` steps it."""
-    if robot in envs.MUJOCO_ENVS:
+    if env_id(robot) in envs.MUJOCO_IDS:
         return BareMujoco(robot)
     return WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
 
@@ -161,7 +169,7 @@ def training_rate(
     after the first, bytes sent, peak RSS and the slot count."""
     torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
     population = episodes * workers - 2
-    if robot in envs.MUJOCO_ENVS:  # gymnasium's own switches: no early end, its time limit at ``steps``
+    if env_id(robot) in envs.MUJOCO_IDS:  # gymnasium's switches: no early end, its time limit at ``steps``
         no_falls = ["+env.kwargs.terminate_when_unhealthy=false", f"+env.kwargs.max_episode_steps={steps}"]
     else:
         no_falls = ["+env.task.make_env.terminate_on_fall=false"]
