@@ -127,9 +127,14 @@ def env_id(robot: str) -> str:
         return str(compose("config", overrides=[f"env={robot}"]).env.id)
 
 
+def is_mujoco(robot: str) -> bool:
+    """Whether the env config ``robot`` is one of gymnasium's MuJoCo robots."""
+    return env_id(robot) in envs.MUJOCO_IDS
+
+
 def physics(robot: str):
     """The robot's bare physics loop, stepped as ``_bare_rate`` steps it."""
-    if env_id(robot) in envs.MUJOCO_IDS:
+    if is_mujoco(robot):
         return BareMujoco(robot)
     return WalkerEnv(robot, terminate_on_fall=False, max_steps=10**9)
 
@@ -169,7 +174,7 @@ def training_rate(
     after the first, bytes sent, peak RSS and the slot count."""
     torch.set_num_threads(1)  # one worker, one core: the same as the bare loop it is compared with
     population = episodes * workers - 2
-    if env_id(robot) in envs.MUJOCO_IDS:  # gymnasium's switches: no early end, its time limit at ``steps``
+    if is_mujoco(robot):  # gymnasium's switches: no early end, its time limit at ``steps``
         no_falls = ["+env.kwargs.terminate_when_unhealthy=false", f"+env.kwargs.max_episode_steps={steps}"]
     else:
         no_falls = ["+env.task.make_env.terminate_on_fall=false"]

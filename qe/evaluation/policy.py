@@ -14,7 +14,8 @@ from torch import Tensor
 
 from qe import checks
 
-ACTIVATIONS = {"tanh": 1, "relu": 2}  # the hidden layers' activation, as ``affine`` codes it (0: none)
+IDENTITY, TANH, RELU = 0, 1, 2  # ``affine``'s activation codes
+ACTIVATIONS = {"tanh": TANH, "relu": RELU}  # the hidden layers' activation by its config name
 NARROW = 4  # a layer with at most this many outputs sums each one alone (``affine``)
 # float32 tanh(v) ≈ v · p(v²) / q(v²) (``tanh``): p's coefficients of v⁰, v², …, v¹², then q's of v⁰ … v⁶
 TANH_NUMERATOR = (
@@ -130,7 +131,7 @@ class BoundPolicy:
         h = self.input
         last = len(self._layers) - 1
         for i, (w, b, out) in enumerate(self._layers):
-            affine(h, w, b, out, self._act if i < last else 0)
+            affine(h, w, b, out, self._act if i < last else IDENTITY)
             h = out
         return self.actions
 
@@ -175,7 +176,7 @@ def tanh(v: float) -> float:
 @numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
 def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray, activation: int) -> None:
     """out[k] = σ(x[k] @ w[k] + b[k]) for every slot k: x (K, in), w (K, in, out), b and out (K, out);
-    σ by ``activation``: 0 none, 1 ``tanh``, 2 relu.
+    σ by ``activation``: ``IDENTITY``, ``TANH`` (``tanh``) or ``RELU``.
 
     Each output accumulates x[k, i] · w[k, i, j] for i = 0, 1, … in the arrays' dtype, then adds the bias:
     the summation order is fixed, so the result does not depend on the CPU's vector width or on K. Wide
@@ -205,10 +206,10 @@ def affine(x: np.ndarray, w: np.ndarray, b: np.ndarray, out: np.ndarray, activat
                 xi = x[k, i]
                 for j in range(n_out):
                     acc[j] += xi * w[k, i, j]
-        if activation == 1:
+        if activation == TANH:
             for j in range(n_out):
                 out[k, j] = _tanh(acc[j] + b[k, j])
-        elif activation == 2:
+        elif activation == RELU:
             for j in range(n_out):
                 out[k, j] = max(acc[j] + b[k, j], zero)
         else:

@@ -116,6 +116,22 @@ def test_the_ant_maze_is_me_es_walls_start_clock_and_length():
     assert steps == 3000 and truncated and not terminated
 
 
+def test_env_mujoco_ant_maze_builds_the_maze_with_episodes_as_long_as_its_time_limit():
+    from hydra import compose, initialize_config_module
+    from hydra.utils import instantiate
+
+    from envs.mujoco import MAZE_STEPS
+
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("config", overrides=["env=mujoco_ant_maze"])
+    assert cfg.env.task.max_steps == MAZE_STEPS  # the loop's length is the env's own limit
+    batched = instantiate(cfg.env.task.make_env)(num_envs=1)
+    td = batched.reset()
+    assert np.abs(td["bc"][0].numpy() - MAZE_START).max() < 0.2
+    assert float(td["fitness"][0]) == pytest.approx(-float(np.hypot(*(td["bc"][0].numpy() - MAZE_GOAL))))
+    batched.close()
+
+
 def test_the_maze_is_the_ants_alone():
     with pytest.raises(ValueError, match="maze=True is the Ant's maze alone"):
         MujocoTask("humanoid", maze=True)

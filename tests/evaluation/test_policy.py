@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from qe.evaluation.policy import ACTIVATIONS, MLPPolicy, affine, tanh
+from qe.evaluation.policy import IDENTITY, RELU, TANH, MLPPolicy, affine, tanh
 
 
 @pytest.mark.parametrize(
@@ -96,12 +96,10 @@ def test_affine_sums_in_input_order_with_no_fused_multiply_add(dtype, k, n_in, n
     for i in range(n_in):
         expected = expected + x[:, i, None] * w[:, i, :]
     expected = expected + b
-    for code, activate in ((0, lambda z: z), (ACTIVATIONS["tanh"], tanh), (ACTIVATIONS["relu"], np.fmax)):
+    for code, activate in ((IDENTITY, lambda z: z), (TANH, tanh), (RELU, lambda z: np.fmax(z, 0))):
         out = np.full((k, n_out), np.nan, dtype)
         affine(x, w, b, out, code)
-        assert np.array_equal(
-            out, activate(expected) if code != ACTIVATIONS["relu"] else np.fmax(expected, 0)
-        )
+        assert np.array_equal(out, activate(expected))
 
 
 def test_tanh_is_within_7_ulp_bounded_and_odd_in_float32_and_exact_in_float64():
