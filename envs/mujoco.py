@@ -1,12 +1,17 @@
 """gymnasium's MuJoCo Ant and Humanoid (``Ant-v5``, ``Humanoid-v5``) with the paper's task semantics.
 
-``MujocoTask`` wraps the gymnasium env as it ships (its physics, observation, termination and time limit;
-any of its ``gymnasium.make`` keyword arguments pass through) and reports what the framework's tasks
-report: ``fitness`` = the final x (``directional``: the final (x, y) along the episode's direction, one of
-the 8 of ``DIRECTIONS`` drawn from the episode's seed and appended to the observation; ``maze``: minus the
-final distance to the goal), ``bc`` = the final (x, y), and with ``deceptive`` the trap's ``escaped``.
-(x, y) is gymnasium's ``x_position`` and ``y_position``: the Ant's torso, the Humanoid's centre of mass
-(Conti et al.'s BC). Actions are clipped into the action space (a policy's outputs are unbounded).
+``MujocoTask`` wraps the gymnasium env as it ships (its model, reset, observation, reward, termination and
+time limit; any of its ``gymnasium.make`` keyword arguments pass through) and reports what the framework's
+tasks report: ``fitness`` = the final x (``directional``: the final (x, y) along the episode's direction, one
+of the 8 of ``DIRECTIONS`` drawn from the episode's seed and appended to the observation; ``maze``: minus
+the final distance to the goal), ``bc`` = the final (x, y), and with ``deceptive`` the trap's ``escaped``.
+(x, y) is the Ant's torso (gymnasium's ``x_position``, ``y_position``) and the Humanoid's centre of mass
+(Conti et al.'s BC; gymnasium's ``x_position`` is its torso). Actions are clipped into the action space (a
+policy's outputs are unbounded).
+
+A step is ``InPlaceStep``: gymnasium's own step (``mj_step`` ``frame_skip`` times, ``mj_rnePostConstraint``,
+the observation, reward and termination) computed on buffers made once, the same numbers without its
+per-step Python; ``gymnasium_step=True`` calls gymnasium's ``step`` instead.
 
 ``deceptive=True`` adds Conti et al.'s U-shaped trap (``CONTI_TRAP``, as in ME-ES's ``humanoid_maze.xml``)
 to the model as three static boxes: a front wall of half-extents (0.1, 1.5, 2) at (5.5, 0) and side walls
@@ -87,6 +92,114 @@ def _replace_once(text: str, pattern: str, replacement: str) -> str:
     return new
 
 
+class InPlaceStep:
+    """gymnasium's ``Ant-v5`` / ``Humanoid-v5`` ``step`` on buffers made once: the same physics calls and
+    the same floating-point operations on the same arrays (so the same observation, reward and
+    termination, bit for bit), without its per-step Python (named-body lookups, properties recomputed,
+    dicts, concatenations).
+
+    ``__call__(action)`` writes the clipped ``action`` to ``ctrl``, steps, and fills ``obs`` (the env's
+    observation, followed by the ``extra`` entries the caller writes); it returns (reward, terminated,
+    x_velocity, y_velocity, the reward's terms). The env's settings (frame skip, weights, ranges,
+    observation switches) are read from it once, when this is made.
+    """
+
+    def __init__(self, env: gym.Env, robot: str, extra: int = 0) -> None:
+        import mujoco
+
+        self.mj_step, self.mj_rne = mujoco.mj_step, mujoco.mj_rnePostConstraint
+        self.model, self.data, self.humanoid = env.model, env.data, robot == "humanoid"
+        data, e = self.data, env
+        self.frame_skip, self.dt = e.frame_skip, e.dt
+        self.weights = (
+            e._forward_reward_weight,
+            e._healthy_reward,
+            e._ctrl_cost_weight,
+            e._contact_cost_weight,
+        )
+        self.healthy_z, self.terminate_when_unhealthy = e._healthy_z_range, e._terminate_when_unhealthy
+        space = env.action_space
+        self.low, self.high = space.low.astype(np.float64), space.high.astype(np.float64)
+        self.action, self.squares = np.zeros(space.shape), np.zeros(space.shape)
+        self.qpos, self.qvel, self.ctrl, self.cfrc = data.qpos, data.qvel, data.ctrl, data.cfrc_ext
+        self.forces = np.zeros_like(self.cfrc)  # the squared (Humanoid) or clipped (Ant) contact forces
+        parts = [self.qpos[2:] if e._exclude_current_positions_from_observation else self.qpos, self.qvel]
+        if self.humanoid:
+            self.masses, self.mass, self.xipos = self.model.body_mass, self.model.body_mass.sum(), data.xipos
+            self.contact_cost_range = e._contact_cost_range
+            switches = (
+                (e._include_cinert_in_observation, data.cinert[1:]),
+                (e._include_cvel_in_observation, data.cvel[1:]),
+                (e._include_qfrc_actuator_in_observation, data.qfrc_actuator[6:]),
+                (e._include_cfrc_ext_in_observation, data.cfrc_ext[1:]),
+            )
+            parts += [part.reshape(-1) for on, part in switches if on]
+        else:
+            self.contact_force_range = e._contact_force_range
+            self.body_xy = data.xpos[int(self.model.body(e._main_body).id), :2]
+            if e._include_cfrc_ext_in_observation:
+                parts.append(self.forces[1:].reshape(-1))
+        self.obs = np.zeros(sum(p.size for p in parts) + extra)
+        self.copies, start = [], 0
+        for part in parts:
+            self.copies.append((self.obs[start : start + part.size], part))
+            start += part.size
+
+    def position(self) -> tuple[float, float]:
+        """The (x, y) gymnasium's forward reward differences: the Ant's main body, the Humanoid's centre of
+        mass (gymnasium's ``mass_center``)."""
+        if self.humanoid:
+            x, y = (np.einsum("b,bj->j", self.masses, self.xipos) / self.mass)[0:2]
+        else:
+            x, y = self.body_xy
+        return x, y
+
+    def robot_xy(self) -> np.ndarray:
+        """The task's (x, y), a new float32 array: the Ant's torso (``qpos[0:2]``, gymnasium's
+        ``x_position``, ``y_position``), the Humanoid's centre of mass."""
+        return np.array(self.position() if self.humanoid else self.qpos[:2], np.float32)
+
+    def __call__(self, action: np.ndarray) -> tuple:
+        a, sum_of = self.action, np.add.reduce  # np.sum's own reduction, without its wrapper
+        np.minimum(np.maximum(action, self.low, out=a), self.high, out=a)
+        x0, y0 = self.position()
+        self.ctrl[:] = a
+        self.mj_step(self.model, self.data, nstep=self.frame_skip)
+        self.mj_rne(self.model, self.data)
+        x1, y1 = self.position()
+        x_velocity, y_velocity = (x1 - x0) / self.dt, (y1 - y0) / self.dt
+        forward_weight, healthy_weight, ctrl_weight, contact_weight = self.weights
+        (min_z, max_z), z = self.healthy_z, self.qpos[2]
+        if self.humanoid:
+            healthy = min_z < z < max_z
+            ctrl_cost = ctrl_weight * sum_of(np.square(self.ctrl, out=self.squares), axis=None)
+            contact_cost = contact_weight * sum_of(np.square(self.cfrc, out=self.forces), axis=None)
+            low, high = self.contact_cost_range
+            contact_cost = min(max(contact_cost, low), high)
+        else:
+            low, high = self.contact_force_range
+            np.minimum(np.maximum(self.cfrc, low, out=self.forces), high, out=self.forces)
+            # a finite sum has no infinite nor NaN term; only otherwise is each one looked at
+            finite = np.isfinite(sum_of(self.qpos) + sum_of(self.qvel)) or (
+                np.isfinite(self.qpos).all() and np.isfinite(self.qvel).all()
+            )
+            healthy = finite and min_z <= z <= max_z
+            ctrl_cost = ctrl_weight * sum_of(np.square(a, out=self.squares), axis=None)
+            contact_cost = contact_weight * sum_of(np.square(self.forces), axis=None)
+        for target, source in self.copies:
+            target[:] = source
+        forward_reward = x_velocity * forward_weight
+        healthy_reward = healthy * healthy_weight
+        reward = (forward_reward + healthy_reward) - (ctrl_cost + contact_cost)
+        terms = {
+            "reward_forward": forward_reward,
+            "reward_ctrl": -ctrl_cost,
+            "reward_contact": -contact_cost,
+            "reward_survive": healthy_reward,
+        }
+        return reward, (not healthy) and self.terminate_when_unhealthy, x_velocity, y_velocity, terms
+
+
 class MujocoTask(gym.Wrapper):
     """A gymnasium MuJoCo robot reporting the framework's ``fitness``, ``bc`` (and ``escaped``,
     ``direction``) in every ``info`` (module docstring)."""
@@ -99,6 +212,7 @@ class MujocoTask(gym.Wrapper):
         directional: bool = False,
         deceptive: bool = False,
         maze: bool = False,
+        gymnasium_step: bool = False,
         **kwargs,
     ) -> None:
         if robot not in GYMNASIUM_IDS:
@@ -119,6 +233,10 @@ class MujocoTask(gym.Wrapper):
             self.observation_space = gym.spaces.Box(low, high, dtype=space.dtype)
         self.escape_x = CONTI_TRAP[0][0] + CONTI_TRAP[0][2]  # the front wall's far face
         self._direction = DIRECTIONS[0]
+        inner = self.env.unwrapped
+        self._physics = InPlaceStep(inner, robot, extra=2 if directional else 0)
+        self._gymnasium_step = gymnasium_step or inner.render_mode == "human"  # gymnasium's step draws
+        self._limit, self._steps = time_limit(self.env), 0
 
     @property
     def geometry(self) -> dict | None:
@@ -134,7 +252,7 @@ class MujocoTask(gym.Wrapper):
         return np.concatenate([obs, self._direction]).astype(obs.dtype) if self.directional else obs
 
     def _info(self, info: dict) -> dict:
-        xy = np.array([info["x_position"], info["y_position"]], np.float32)
+        xy = self._physics.robot_xy()
         if self.maze:
             fitness = -float(np.hypot(*(xy - np.asarray(MAZE_GOAL, np.float32))))
         else:
@@ -150,9 +268,32 @@ class MujocoTask(gym.Wrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         if self.directional:
             self._direction = DIRECTIONS[int(self.env.unwrapped.np_random.integers(8))]
+            self._physics.obs[-2:] = self._direction
+        self._steps = 0
         return self._observe(obs), self._info(info)
 
     def step(self, action):
-        space = self.env.action_space  # a policy's outputs are unbounded: clipped as the robots' torques are
-        obs, reward, terminated, truncated, info = self.env.step(np.clip(action, space.low, space.high))
-        return self._observe(obs), reward, terminated, truncated, self._info(info)
+        if self._gymnasium_step:  # a policy's outputs are unbounded: clipped as the robots' torques are
+            space = self.env.action_space
+            obs, reward, terminated, truncated, info = self.env.step(np.clip(action, space.low, space.high))
+            return self._observe(obs), reward, terminated, truncated, self._info(info)
+        reward, terminated, x_velocity, y_velocity, terms = self._physics(action)
+        self._steps += 1
+        truncated = self._limit is not None and self._steps >= self._limit
+        qpos = self._physics.qpos
+        info = {
+            "x_position": qpos[0],
+            "y_position": qpos[1],
+            "x_velocity": x_velocity,
+            "y_velocity": y_velocity,
+        }
+        return self._physics.obs.copy(), reward, terminated, truncated, self._info(info)
+
+
+def time_limit(env: gym.Env) -> int | None:
+    """The ``max_episode_steps`` of ``env``'s ``TimeLimit`` wrapper (None without one)."""
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, gym.wrappers.TimeLimit):
+            return env._max_episode_steps
+        env = env.env
+    return None

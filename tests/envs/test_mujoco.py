@@ -9,6 +9,8 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+from gymnasium.envs.mujoco.humanoid_v5 import mass_center  # noqa: E402
+
 import envs  # noqa: E402, F401  (registers the ids)
 from envs.mujoco import ANT_MAZE, CONTI_TRAP, MAZE_GOAL, MAZE_START, MujocoTask  # noqa: E402
 from tests.conftest import FAST, ROOT, run_cli  # noqa: E402
@@ -23,12 +25,24 @@ def final(env, action, steps):
     return obs, info
 
 
+def robot_xy(env) -> np.ndarray:
+    """The task's (x, y) read from the physics: the Ant's torso, the Humanoid's centre of mass."""
+    inner = env.unwrapped
+    if "Humanoid" in inner.spec.id:
+        return mass_center(inner.model, inner.data).astype(np.float32)
+    return inner.data.qpos[:2].astype(np.float32)
+
+
 @pytest.mark.parametrize("env_id", envs.MUJOCO_IDS)
 def test_every_mujoco_id_reports_fitness_and_bc_of_the_robots_position(env_id):
     env = gym.make(env_id)
     obs, info = final(env, np.zeros(env.action_space.shape), 20)
-    xy = np.array([info["x_position"], info["y_position"]], np.float32)
+    xy = robot_xy(env)
     assert np.array_equal(info["bc"], xy) and info["bc"].dtype == np.float32
+    if "Humanoid" in env_id:  # the centre of mass, not gymnasium's torso x_position
+        assert info["bc"][0] != np.float32(info["x_position"])
+    else:
+        assert np.array_equal(xy, np.array([info["x_position"], info["y_position"]], np.float32))
     if env_id == "qe/MujocoAntMaze-v0":  # minus the distance to the goal
         assert info["fitness"] == pytest.approx(-float(np.hypot(*(xy - MAZE_GOAL))))
     else:
@@ -36,6 +50,40 @@ def test_every_mujoco_id_reports_fitness_and_bc_of_the_robots_position(env_id):
         assert info["fitness"] == pytest.approx(float(xy @ direction))
     assert obs.shape == env.observation_space.shape
     env.close()
+
+
+@pytest.mark.parametrize(
+    "robot, kwargs",
+    [
+        ("ant", {}),
+        ("humanoid", {}),
+        ("ant", {"directional": True}),
+        ("humanoid", {"deceptive": True, "max_episode_steps": 25}),
+        ("ant", {"maze": True, "max_episode_steps": 60}),
+        (
+            "ant",
+            {"include_cfrc_ext_in_observation": False, "exclude_current_positions_from_observation": False},
+        ),
+        ("humanoid", {"include_cinert_in_observation": False, "include_cvel_in_observation": False}),
+        ("ant", {"terminate_when_unhealthy": False, "max_episode_steps": 120, "ctrl_cost_weight": 0.1}),
+    ],
+)
+def test_the_in_place_step_is_gymnasiums_step_bit_for_bit(robot, kwargs):
+    fast, slow = MujocoTask(robot, **kwargs), MujocoTask(robot, gymnasium_step=True, **kwargs)
+    rng = np.random.default_rng(3)
+    obs_a, _ = fast.reset(seed=8)
+    obs_b, _ = slow.reset(seed=8)
+    assert np.array_equal(obs_a, obs_b)
+    steps, ends = 0, (False, False)
+    while not any(ends):
+        action = rng.uniform(-1.5, 1.5, fast.action_space.shape)  # past the bounds too
+        *a, info_a = fast.step(action)
+        *b, info_b = slow.step(action)
+        assert np.array_equal(a[0], b[0]) and a[0].dtype == b[0].dtype and a[1:] == b[1:]
+        assert info_a.keys() <= info_b.keys()  # gymnasium's keys it reports, and the task's: all equal
+        assert all(np.array_equal(value, info_b[key]) for key, value in info_a.items())
+        steps, ends = steps + 1, a[2:4]
+    assert ends[0] or (ends[1] and steps == kwargs.get("max_episode_steps", 1000))  # a fall, or the limit
 
 
 def test_the_directional_robot_sees_its_direction_and_draws_all_eight_from_the_seeds():
