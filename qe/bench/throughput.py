@@ -15,7 +15,9 @@ actions on one core; (3) once, the non-rollout part of a generation at paper sca
 parameters: noise offsets, episode seeds, scores, NSGA-II ranking, gradient, Adam, metrics) on one core; (4)
 peak RSS per worker and the bytes all ranks send per generation, for the robot runs and for one P = 10,000
 point-robot generation; (5) with ``--sweep 1,2,4``: the 1-worker training rate with each of those slot counts
-on the same population, against the same bare rate.
+on the same population, against the same bare rate; (6) for the MuJoCo robots, a step's cost split: µs per
+env step of 1-worker training, of the bare loop, and of 1-worker training with ``mj_step`` a no-op (the
+loop's, the policy's and the step's own Python; what is left over is the two sharing the core's caches).
 Training and bare rates are the best of ``--rounds`` interleaved rounds (``robot_figures``).
 ``ratio_1w`` and ``scaling_2w`` are the smaller of the robots'. Prints a table, then one JSON line.
 """
@@ -201,6 +203,20 @@ def training_rate(
     }
 
 
+def null_physics_us_per_step(robot: str, generations: int, batch: int, episodes: int, steps: int) -> float:
+    """µs per env step of 1-worker training of a MuJoCo robot with ``mujoco.mj_step`` a no-op: what the
+    rollout loop, the policy and the step's own Python cost beside the physics."""
+    import mujoco
+
+    real = mujoco.mj_step
+    mujoco.mj_step = lambda *args, **kwargs: None  # bound by each env as it is made, inside the run
+    try:
+        rate = training_rate(robot, 1, generations, str(batch), episodes, steps)["steps_per_s"]
+    finally:
+        mujoco.mj_step = real
+    return 1e6 / rate
+
+
 def bytes_sent(trainer, workers: int) -> float:
     """What all ranks sent: rank 0's count (its gathers, padded like every rank's, and its work claims)
     times the number of ranks."""
@@ -291,6 +307,11 @@ def robot_figures(robot: str, args) -> dict:
         "peak_rss_mib": round(peak_rss, 1),
         "bytes_per_gen": int(two["bytes_per_gen"]),
     }
+    if is_mujoco(robot):  # a step's cost: the bare physics + the loop's own (null physics) + the rest
+        null = null_physics_us_per_step(robot, args.generations, k, args.episodes, args.steps)
+        result["train_1w_us_per_step"] = round(1e6 / one["steps_per_s"], 1)
+        result["bare_1core_us_per_step"] = round(1e6 / bare1, 1)
+        result["null_physics_us_per_step"] = round(null, 1)
     for size in args.sweep:
         rate = training_rate(robot, 1, args.generations, str(size), args.episodes, args.steps)["steps_per_s"]
         result[f"ratio_1w_batch_{size}"] = round(rate / bare1, 3)

@@ -32,6 +32,13 @@ def test_throughput_benchmark_reports_every_figure(capsys):
     for robot in robots[1:]:  # the MuJoCo Ant against bare mj_step
         train, bare_1 = (results[f"{robot}_{key}_steps_per_s"] for key in ("train_1w", "bare_1core"))
         assert_ratio_of_rounded_rates(results[f"{robot}_ratio_1w"], train, bare_1)
+        assert results[f"{robot}_train_1w_us_per_step"] == pytest.approx(1e6 / train, abs=0.1)
+        assert results[f"{robot}_bare_1core_us_per_step"] == pytest.approx(1e6 / bare_1, abs=0.1)
+        assert results[f"{robot}_null_physics_us_per_step"] > 0
+    if len(robots) > 1:  # the no-op physics was the null-physics run's alone
+        import mujoco
+
+        assert mujoco.mj_step.__module__ == "mujoco._functions"
 
 
 def test_throughput_benchmark_refuses_a_single_generation(capsys):

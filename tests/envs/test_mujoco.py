@@ -1,5 +1,6 @@
 """gymnasium's MuJoCo robots with the paper's task semantics (skipped where the [mujoco] extra is absent)."""
 
+import json
 import subprocess
 import sys
 
@@ -206,3 +207,18 @@ def test_the_deceptive_mujoco_humanoid_trains_from_the_command_line_and_renders(
     out = subprocess.run(render, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "policy.gif").stat().st_size > 0 and (tmp_path / "policy.png").stat().st_size > 0
+
+
+def test_a_run_stepped_in_place_equals_one_stepped_by_gymnasium(tmp_path):
+    """Through the whole framework: the same metrics, generation by generation, bit for bit."""
+    args = ["env=mujoco_humanoid", "objective=quality_evolvability", *FAST, "population=8", "generations=2",
+            "center_episodes=1", "env.task.max_steps=40", "env.task.batch_size=2"]  # fmt: skip
+    rows = {}
+    for step in ("false", "true"):
+        out = run_cli(*args, f"env.kwargs.gymnasium_step={step}", f"hydra.run.dir={tmp_path / step}")
+        assert out.returncode == 0, out.stderr
+        lines = (tmp_path / step / "metrics.jsonl").read_text().splitlines()
+        rows[step] = [{k: v for k, v in json.loads(line).items() if "wall" not in k and "per_s" not in k
+                       and "balance" not in k} for line in lines]  # fmt: skip
+    assert len(rows["false"]) == 2 and rows["false"] == rows["true"]
+    assert rows["false"][-1]["fitness_std"] > 0  # the offspring differ: the comparison has something to see
