@@ -31,6 +31,7 @@ nav:
       - The trap-size law: studies/trap-size-law.md
       - Novelty beside evolvability: studies/novelty.md
       - Why QE-ES falls back: studies/fall-back.md
+      - The MuJoCo robots: studies/mujoco.md
   - Benchmarks: benchmarks.md
   - API reference:
       - Parts and the run: reference/run.md

@@ -273,7 +273,8 @@ class MujocoTask(gym.Wrapper):
         return self._observe(obs), self._info(info)
 
     def step(self, action):
-        if self._gymnasium_step:  # a policy's outputs are unbounded: clipped as the robots' torques are
+        # a policy's outputs are unbounded: clipped into the action space, as the robots' torques are
+        if self._gymnasium_step:
             space = self.env.action_space
             obs, reward, terminated, truncated, info = self.env.step(np.clip(action, space.low, space.high))
             return self._observe(obs), reward, terminated, truncated, self._info(info)
@@ -286,6 +287,7 @@ class MujocoTask(gym.Wrapper):
             "y_position": qpos[1],
             "x_velocity": x_velocity,
             "y_velocity": y_velocity,
+            **terms,
         }
         return self._physics.obs.copy(), reward, terminated, truncated, self._info(info)
 

@@ -81,6 +81,7 @@ def test_the_in_place_step_is_gymnasiums_step_bit_for_bit(robot, kwargs):
         *a, info_a = fast.step(action)
         *b, info_b = slow.step(action)
         assert np.array_equal(a[0], b[0]) and a[0].dtype == b[0].dtype and a[1:] == b[1:]
+        assert {"x_velocity", "reward_forward", "reward_ctrl", "reward_contact", "fitness"} <= info_a.keys()
         assert info_a.keys() <= info_b.keys()  # gymnasium's keys it reports, and the task's: all equal
         assert all(np.array_equal(value, info_b[key]) for key, value in info_a.items())
         steps, ends = steps + 1, a[2:4]
