@@ -11,7 +11,8 @@ policy's outputs are unbounded).
 
 A step is ``InPlaceStep``: gymnasium's own step (``mj_step`` ``frame_skip`` times, ``mj_rnePostConstraint``,
 the observation, reward and termination) computed on buffers made once, the same numbers without its
-per-step Python; ``gymnasium_step=True`` calls gymnasium's ``step`` instead.
+per-step Python; ``gymnasium_step=True`` calls gymnasium's ``step`` instead. K copies in the training loop's
+``BatchedGymEnv`` step as one (``MujocoBatch``: two compiled passes around the K worlds' physics).
 
 ``deceptive=True`` adds Conti et al.'s U-shaped trap (``CONTI_TRAP``, as in ME-ES's ``humanoid_maze.xml``)
 to the model as three static boxes: a front wall of half-extents (0.1, 1.5, 2) at (5.5, 0) and side walls
@@ -34,6 +35,7 @@ from importlib.resources import files
 from pathlib import Path
 
 import gymnasium as gym
+import numba
 import numpy as np
 
 from .directions import DIRECTIONS
@@ -56,6 +58,8 @@ ANT_MAZE = (
 MAZE_START, MAZE_GOAL = (-25.0, -25.0), (35.0, -25.0)
 MAZE_TIMESTEP, MAZE_STEPS = 0.005, 3000  # × gymnasium's 5 frames a step: ME-ES's 0.025 s a step
 WALL_HALF_HEIGHT = 2.0
+ESCAPE_X = CONTI_TRAP[0][0] + CONTI_TRAP[0][2]  # the front wall's far face: past it, escaped
+PLAIN, DIRECTIONAL, MAZE = 0, 1, 2  # the fitness (``_outcome``): final x, along the direction, to the goal
 
 
 def walled_xml(robot: str, walls: tuple, start: tuple | None = None, timestep: float | None = None) -> str:
@@ -92,6 +96,13 @@ def _replace_once(text: str, pattern: str, replacement: str) -> str:
     return new
 
 
+def flat(array: np.ndarray) -> np.ndarray:
+    """``array`` as a 1-D view of the same memory (refused where that would need a copy)."""
+    view = array.view()
+    view.shape = (-1,)
+    return view
+
+
 class InPlaceStep:
     """gymnasium's ``Ant-v5`` / ``Humanoid-v5`` ``step`` on buffers made once: the same physics calls and
     the same floating-point operations on the same arrays (so the same observation, reward and
@@ -123,7 +134,9 @@ class InPlaceStep:
         self.action, self.squares = np.zeros(space.shape), np.zeros(space.shape)
         self.qpos, self.qvel, self.ctrl, self.cfrc = data.qpos, data.qvel, data.ctrl, data.cfrc_ext
         self.forces = np.zeros_like(self.cfrc)  # the squared (Humanoid) or clipped (Ant) contact forces
-        parts = [self.qpos[2:] if e._exclude_current_positions_from_observation else self.qpos, self.qvel]
+        positions = self.qpos[2:] if e._exclude_current_positions_from_observation else self.qpos
+        #: the observation's parts: (source, whether it is the contact forces clipped into their range)
+        self.parts = [(positions, False), (self.qvel, False)]
         if self.humanoid:
             self.masses, self.mass, self.xipos = self.model.body_mass, self.model.body_mass.sum(), data.xipos
             self.contact_cost_range = e._contact_cost_range
@@ -133,17 +146,19 @@ class InPlaceStep:
                 (e._include_qfrc_actuator_in_observation, data.qfrc_actuator[6:]),
                 (e._include_cfrc_ext_in_observation, data.cfrc_ext[1:]),
             )
-            parts += [part.reshape(-1) for on, part in switches if on]
+            self.parts += [(flat(part), False) for on, part in switches if on]
         else:
             self.contact_force_range = e._contact_force_range
-            self.body_xy = data.xpos[int(self.model.body(e._main_body).id), :2]
+            self.body = int(self.model.body(e._main_body).id)
+            self.body_xy = data.xpos[self.body, :2]
             if e._include_cfrc_ext_in_observation:
-                parts.append(self.forces[1:].reshape(-1))
-        self.obs = np.zeros(sum(p.size for p in parts) + extra)
-        self.copies, start = [], 0
-        for part in parts:
-            self.copies.append((self.obs[start : start + part.size], part))
-            start += part.size
+                self.parts.append((flat(self.cfrc[1:]), True))
+        self.obs = np.zeros(sum(source.size for source, _ in self.parts) + extra)
+        self.copies, start = [], 0  # (target in obs, what is copied there: the clipped forces once clipped)
+        for source, clipped in self.parts:
+            copied = flat(self.forces[1:]) if clipped else source
+            self.copies.append((self.obs[start : start + source.size], copied))
+            start += source.size
 
     def position(self) -> tuple[float, float]:
         """The (x, y) gymnasium's forward reward differences: the Ant's main body, the Humanoid's centre of
@@ -156,8 +171,11 @@ class InPlaceStep:
 
     def robot_xy(self) -> np.ndarray:
         """The task's (x, y), a new float32 array: the Ant's torso (``qpos[0:2]``, gymnasium's
-        ``x_position``, ``y_position``), the Humanoid's centre of mass."""
-        return np.array(self.position() if self.humanoid else self.qpos[:2], np.float32)
+        ``x_position``, ``y_position``), the Humanoid's centre of mass (``centre_of_mass``, as
+        ``MujocoBatch`` computes it)."""
+        if self.humanoid:
+            return np.array(centre_of_mass(self.masses, flat(self.xipos), self.mass), np.float32)
+        return self.qpos[:2].astype(np.float32)
 
     def __call__(self, action: np.ndarray) -> tuple:
         a, sum_of = self.action, np.add.reduce  # np.sum's own reduction, without its wrapper
@@ -231,7 +249,6 @@ class MujocoTask(gym.Wrapper):
         if directional:
             low, high = np.append(space.low, [-1.0, -1.0]), np.append(space.high, [1.0, 1.0])
             self.observation_space = gym.spaces.Box(low, high, dtype=space.dtype)
-        self.escape_x = CONTI_TRAP[0][0] + CONTI_TRAP[0][2]  # the front wall's far face
         self._direction = DIRECTIONS[0]
         inner = self.env.unwrapped
         self._physics = InPlaceStep(inner, robot, extra=2 if directional else 0)
@@ -251,15 +268,38 @@ class MujocoTask(gym.Wrapper):
     def _observe(self, obs: np.ndarray) -> np.ndarray:
         return np.concatenate([obs, self._direction]).astype(obs.dtype) if self.directional else obs
 
+    @classmethod
+    def batched(cls, envs: list[gym.Env], info_keys) -> MujocoBatch | None:  # noqa: ANN001
+        """``envs`` stepped as one (``MujocoBatch``), or None where they cannot be: each must be a
+        ``MujocoTask`` stepped in place behind gymnasium's ``TimeLimit``, ``OrderEnforcing`` or
+        ``PassiveEnvChecker`` alone, all the same task, asked only for ``MujocoBatch.KEYS``."""
+        passive = (gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing, gym.wrappers.PassiveEnvChecker)
+        tasks, limits = [], []
+        for env in envs:
+            while isinstance(env, passive):
+                if isinstance(env, gym.wrappers.TimeLimit):
+                    limits.append(env._max_episode_steps)
+                env = env.env
+            if not isinstance(env, cls) or env._gymnasium_step:
+                return None
+            tasks.append(env)
+            limits.append(env._limit)
+        same = {(t.robot, t.kind, t.deceptive, t.observation_space.shape) for t in tasks}
+        if len(same) != 1 or not set(info_keys) <= MujocoBatch.KEYS:
+            return None
+        return MujocoBatch(tasks, limits)
+
+    @property
+    def kind(self) -> int:
+        """What the fitness is: ``PLAIN``, ``DIRECTIONAL`` or ``MAZE`` (``_outcome``)."""
+        return MAZE if self.maze else DIRECTIONAL if self.directional else PLAIN
+
     def _info(self, info: dict) -> dict:
         xy = self._physics.robot_xy()
-        if self.maze:
-            fitness = -float(np.hypot(*(xy - np.asarray(MAZE_GOAL, np.float32))))
-        else:
-            fitness = float(xy @ self._direction) if self.directional else float(xy[0])
+        fitness, escaped = _outcome(xy[0], xy[1], self._direction[0], self._direction[1], self.kind, ESCAPE_X)
         out = {**info, "fitness": np.float32(fitness), "bc": xy}
         if self.deceptive:
-            out["escaped"] = np.bool_(xy[0] > self.escape_x)
+            out["escaped"] = np.bool_(escaped)
         if self.directional:
             out["direction"] = self._direction.copy()
         return out
@@ -299,3 +339,203 @@ def time_limit(env: gym.Env) -> int | None:
             return env._max_episode_steps
         env = env.env
     return None
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def centre_of_mass(masses: np.ndarray, xipos: np.ndarray, mass: float) -> tuple[float, float]:
+    """(x, y) of the bodies' centre of mass: Σ_b m_b · xipos_b / M, ``xipos`` flat (bodies × 3)."""
+    x = y = 0.0
+    for b in range(masses.shape[0]):
+        x += masses[b] * xipos[3 * b]
+        y += masses[b] * xipos[3 * b + 1]
+    return x / mass, y / mass
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _outcome(x, y, dx, dy, kind, escape_x):  # noqa: ANN001, ANN202 - float32 (x, y) and direction
+    """The task's fitness of the final float32 (x, y) (``kind``: ``PLAIN``, ``DIRECTIONAL``, ``MAZE``) and
+    whether it is past the trap: one definition for ``MujocoTask`` and ``MujocoBatch``, in float32."""
+    x, y = np.float32(x), np.float32(y)
+    if kind == MAZE:
+        fitness = -np.float32(np.hypot(x - np.float32(MAZE_GOAL[0]), y - np.float32(MAZE_GOAL[1])))
+    elif kind == DIRECTIONAL:
+        fitness = x * np.float32(dx) + y * np.float32(dy)
+    else:
+        fitness = x
+    return fitness, x > np.float32(escape_x)
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _clip(v: float, low: float, high: float) -> float:
+    """min(max(v, low), high) as NumPy's ``minimum``/``maximum`` give it: NaN stays NaN."""
+    if v != v:
+        return v
+    return low if v < low else (high if v > high else v)
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _position(humanoid, xpos, body, masses, mass):  # noqa: ANN001, ANN202
+    """The (x, y) the forward reward differences (``InPlaceStep.position``; the Humanoid's summed in body
+    order)."""
+    if humanoid:
+        return centre_of_mass(masses, xpos, mass)
+    return xpos[3 * body], xpos[3 * body + 1]
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _before_step(slots, actions, low, high, ctrls, humanoid, xpos, body, masses, mass, before):  # noqa: ANN001
+    """Each stepped slot's action clipped into its ``ctrl``, and its position before the step."""
+    for k in slots:
+        ctrl, action = ctrls[k], actions[k]
+        for j in range(ctrl.shape[0]):
+            ctrl[j] = _clip(np.float64(action[j]), low[j], high[j])
+        before[k, 0], before[k, 1] = _position(humanoid, xpos[k], body, masses, mass)
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _after_step(  # noqa: ANN202 - one pass over the slots: every array the step reads or writes
+    slots,
+    humanoid,
+    sources,
+    clipped,
+    qpos,
+    qvel,
+    cfrc,
+    ctrls,
+    xpos,
+    body,
+    masses,
+    mass,
+    directions,
+    tail,
+    settings,
+    kind,
+    steps,
+    limit,
+    before,
+    obs,
+    bc,
+    fitness,
+    escaped,
+    reward,
+    terminated,
+    truncated,
+):  # noqa: ANN001
+    """After the physics: each stepped slot's observation row (float32), BC, fitness, escape, reward and
+    ends, as ``InPlaceStep`` and ``MujocoTask`` compute them (the reward's sums in index order)."""
+    dt, w_forward, w_healthy, w_ctrl, w_contact = settings[0:5]
+    z_low, z_high, f_low, f_high, c_low, c_high = settings[5:11]
+    terminate, parts, ended = settings[11] != 0.0, clipped.shape[0], False
+    for k in slots:
+        row, j = obs[k], 0
+        for p in range(parts):
+            source = sources[k * parts + p]
+            for i in range(source.shape[0]):
+                row[j] = _clip(source[i], f_low, f_high) if clipped[p] else source[i]
+                j += 1
+        for i in range(tail):  # the direction, after the env's own observation
+            row[j + i] = directions[k, i]
+        q, v, force, ctrl = qpos[k], qvel[k], cfrc[k], ctrls[k]
+        x1, y1 = _position(humanoid, xpos[k], body, masses, mass)
+        if humanoid:
+            bc[k, 0], bc[k, 1] = np.float32(x1), np.float32(y1)
+        else:
+            bc[k, 0], bc[k, 1] = np.float32(q[0]), np.float32(q[1])
+        d = directions[k]
+        fitness[k], escaped[k] = _outcome(bc[k, 0], bc[k, 1], d[0], d[1], kind, ESCAPE_X)
+        ctrl_cost = contact = 0.0
+        for i in range(ctrl.shape[0]):
+            ctrl_cost += ctrl[i] * ctrl[i]
+        if humanoid:
+            for i in range(force.shape[0]):
+                contact += force[i] * force[i]
+            contact_cost = _clip(w_contact * contact, c_low, c_high)
+            healthy = z_low < q[2] < z_high
+        else:
+            for i in range(force.shape[0]):
+                f = _clip(force[i], f_low, f_high)
+                contact += f * f
+            contact_cost = w_contact * contact
+            finite = np.isfinite(q).all() and np.isfinite(v).all()
+            healthy = finite and z_low <= q[2] <= z_high
+        forward = (x1 - before[k, 0]) / dt * w_forward
+        reward[k] = (forward + healthy * w_healthy) - (w_ctrl * ctrl_cost + contact_cost)
+        steps[k] += 1
+        terminated[k] = terminate and not healthy
+        truncated[k] = limit > 0 and steps[k] >= limit
+        ended |= terminated[k] or truncated[k]
+    return ended
+
+
+class MujocoBatch:
+    """K ``MujocoTask`` envs stepped as one, ``BatchedGymEnv``'s fast path for them: each slot's action
+    clipped into its ``ctrl`` and its position read in one compiled pass, the K worlds' physics in turn
+    (``mj_step`` ``frame_skip`` times, ``mj_rnePostConstraint``), then one compiled pass writing every
+    slot's observation row, BC, fitness, escape, reward and ends into the caller's buffers.
+
+    The observation, BC, fitness, escape and ends are ``MujocoTask.step``'s, bit for bit (the same copies,
+    comparisons and ``_outcome``); the reward is gymnasium's to rounding (its sums in index order, not
+    NumPy's pairwise order). Made by ``MujocoTask.batched`` where every env is a ``MujocoTask`` stepped in
+    place behind only gymnasium's ``TimeLimit``, ``OrderEnforcing`` or ``PassiveEnvChecker``, and the
+    keys asked for are among ``KEYS``; the episode ends at the tightest of their time limits.
+    """
+
+    KEYS = frozenset({"fitness", "bc", "escaped", "direction"})
+
+    def __init__(self, tasks: list[MujocoTask], limits: list[int | None]) -> None:
+        import mujoco
+        from numba.typed import List
+
+        self.mj_step, self.mj_rne = mujoco.mj_step, mujoco.mj_rnePostConstraint
+        first, steps = tasks[0]._physics, [p._physics for p in tasks]
+        self.models, self.datas = [p.model for p in steps], [p.data for p in steps]
+        self.frame_skip, self.humanoid, self.kind = first.frame_skip, first.humanoid, tasks[0].kind
+        self.tasks, k = tasks, len(tasks)
+
+        def typed(arrays: list[np.ndarray]) -> List:
+            out = List()
+            for array in arrays:
+                out.append(flat(array))  # views: the worlds' own memory
+            return out
+
+        self.qpos, self.qvel = typed([p.qpos for p in steps]), typed([p.qvel for p in steps])
+        self.ctrl, self.cfrc = typed([p.ctrl for p in steps]), typed([p.cfrc for p in steps])
+        self.xpos = typed([(p.xipos if p.humanoid else p.data.xpos) for p in steps])
+        self.sources = typed([source for p in steps for source, _ in p.parts])
+        self.clipped = np.array([clipped for _, clipped in first.parts], np.bool_)
+        self.body = 0 if first.humanoid else first.body
+        self.masses, self.mass = first.model.body_mass, float(first.model.body_mass.sum())
+        self.low, self.high = first.low, first.high
+        f_low, f_high = (-np.inf, np.inf) if first.humanoid else first.contact_force_range
+        c_low, c_high = first.contact_cost_range if first.humanoid else (-np.inf, np.inf)
+        ends = [*first.healthy_z, f_low, f_high, c_low, c_high, first.terminate_when_unhealthy]
+        self.settings = np.array([first.dt, *first.weights, *ends], np.float64)
+        self.tail = 2 if tasks[0].directional else 0
+        self.directions = np.zeros((k, 2), np.float32)
+        self.steps = np.zeros(k, np.int64)
+        self.limit = min((n for n in limits if n is not None), default=0)  # 0: no time limit
+        self.before = np.zeros((k, 2))
+        self.escaped = np.zeros(k, np.bool_)  # where the caller keeps no ``escaped``
+
+    def reset(self, slot: int) -> None:
+        """After ``tasks[slot]`` was reset: its step count and direction."""
+        self.steps[slot] = 0
+        self.directions[slot] = self.tasks[slot]._direction
+
+    def step(self, actions: np.ndarray, slots: np.ndarray, obs: np.ndarray, info: dict, reward: np.ndarray,
+             terminated: np.ndarray, truncated: np.ndarray) -> bool:  # fmt: skip
+        """Step ``slots`` with their rows of ``actions``; write their rows of ``obs``, ``info``'s buffers,
+        ``reward`` and the ends. Returns whether an episode ended."""
+        _before_step(slots, actions, self.low, self.high, self.ctrl, self.humanoid, self.xpos, self.body,
+                     self.masses, self.mass, self.before)  # fmt: skip
+        models, datas, skip = self.models, self.datas, self.frame_skip
+        for k in slots.tolist():
+            self.mj_step(models[k], datas[k], nstep=skip)
+            self.mj_rne(models[k], datas[k])
+        escaped = info.get("escaped", self.escaped)
+        return _after_step(
+            slots, self.humanoid, self.sources, self.clipped, self.qpos, self.qvel, self.cfrc, self.ctrl,
+            self.xpos, self.body, self.masses, self.mass, self.directions, self.tail, self.settings,
+            self.kind, self.steps, self.limit, self.before, obs, info["bc"], info["fitness"], escaped,
+            reward, terminated, truncated,
+        )  # fmt: skip

@@ -223,3 +223,73 @@ def test_a_run_stepped_in_place_equals_one_stepped_by_gymnasium(tmp_path):
                        and "balance" not in k} for line in lines]  # fmt: skip
     assert len(rows["false"]) == 2 and rows["false"] == rows["true"]
     assert rows["false"][-1]["fitness_std"] > 0  # the offspring differ: the comparison has something to see
+
+
+def batched_episodes(env_id: str, keys: list, batched: bool, kwargs: dict, steps: int = 150) -> list:
+    """Every step's outputs of 3 slots under random actions, finished slots reset with new seeds."""
+    import torch
+    from tensordict import TensorDict
+
+    from qe.evaluation.tasks.gym import BatchedGymEnv
+
+    k = 3
+    env = BatchedGymEnv(k, env_id, keys, **kwargs)
+    if batched:
+        assert env.batch is not None
+    else:
+        env.batch = None  # each env's own step
+    rng, seed, out = np.random.default_rng(0), 10, []
+    mask = torch.ones(k, 1, dtype=torch.bool)
+    for _ in range(steps):
+        if mask.any():
+            seeds = torch.arange(seed, seed + k)
+            state = TensorDict({"_reset": mask, "episode_seed": seeds}, batch_size=[k])
+            for key in ("done", "terminated", "truncated"):
+                state[key] = torch.zeros(k, 1, dtype=torch.bool)
+            env.reset(state)
+            seed += k
+        action = torch.as_tensor(rng.uniform(-1.5, 1.5, (k, env.action_spec.shape[-1])), dtype=torch.float32)
+        step = env._step(TensorDict({"action": action}, batch_size=[k]))
+        out.append({key: step[key].clone() for key in ("observation", "done", "reward", *keys)})
+        mask = step["done"].clone()
+    env.close()
+    return out
+
+
+@pytest.mark.parametrize(
+    "env_id, keys, kwargs",
+    [
+        ("qe/MujocoAnt-v0", ["fitness", "bc"], {"max_episode_steps": 40}),
+        ("qe/DeceptiveMujocoHumanoid-v0", ["fitness", "bc", "escaped"], {}),
+        ("qe/DirectionalMujocoAnt-v0", ["fitness", "bc", "direction"], {"max_episode_steps": 30}),
+        ("qe/DirectionalMujocoHumanoid-v0", ["fitness", "bc", "direction"], {}),
+        ("qe/MujocoAntMaze-v0", ["fitness", "bc"], {"max_episode_steps": 25}),
+        (
+            "qe/MujocoHumanoid-v0",
+            ["fitness", "bc"],
+            {"terminate_when_unhealthy": False, "max_episode_steps": 20},
+        ),
+    ],
+)
+def test_k_robots_stepped_as_one_equal_k_stepped_one_by_one(env_id, keys, kwargs):
+    """MujocoBatch against MujocoTask.step: the same observations, ends and task keys bit for bit over
+    episodes that end and restart (falls and time limits), the reward to rounding."""
+    fast, slow = (batched_episodes(env_id, keys, batched, kwargs) for batched in (True, False))
+    assert sum(bool(s["done"].any()) for s in fast) >= 2  # episodes ended and slots restarted
+    for a, b in zip(fast, slow, strict=True):
+        assert all(torch_equal(a[key], b[key]) for key in ("observation", "done", *keys))
+        assert np.allclose(a["reward"].numpy(), b["reward"].numpy(), rtol=1e-5, atol=1e-5)
+
+
+def torch_equal(a, b) -> bool:
+    return a.shape == b.shape and a.dtype == b.dtype and bool((a == b).all())
+
+
+def test_only_envs_it_can_step_as_one_are_stepped_as_one():
+    from qe.evaluation.tasks.gym import BatchedGymEnv
+
+    assert BatchedGymEnv(2, "qe/MujocoAnt-v0", ["fitness", "bc"]).batch is not None
+    assert BatchedGymEnv(2, "qe/MujocoAnt-v0", ["fitness", "x_position"]).batch is None  # not its key
+    assert BatchedGymEnv(2, "qe/MujocoAnt-v0", ["fitness", "bc"], gymnasium_step=True).batch is None
+    outcome = {"fitness": "return", "bc": ["x_position"]}  # EpisodeOutcome around it: stepped one by one
+    assert BatchedGymEnv(2, "qe/MujocoAnt-v0", ["fitness", "bc"], outcome).batch is None

@@ -67,6 +67,9 @@ class BatchedGymEnv(EnvBase):
     ``reset`` resets the slots in ``_reset`` (all if absent), each with its ``episode_seed``; ``step``
     steps the slots whose episode is still running and leaves finished ones as they ended.
 
+    Where the envs' task steps K of them as one (``batched_stepper``: the MuJoCo robots), ``step`` hands
+    it the running slots instead of stepping each env.
+
     With ``reuse_outputs`` set (the rollout loop sets it while it runs), ``_step`` returns one
     TensorDict made once whose entries are views of the env's own numpy buffers, overwritten by the
     next step: no TensorDict and no copies per step. Off (the default), every step returns new tensors,
@@ -82,6 +85,7 @@ class BatchedGymEnv(EnvBase):
         example, self.geometry = _probe(env_id, info_keys, kwargs, outcome)
         self.envs = [make(env_id, outcome, {**kwargs, "disable_env_checker": True}) for _ in range(num_envs)]
         self.info_keys = tuple(info_keys)
+        self.batch = batched_stepper(self.envs, self.info_keys)
         n, space = num_envs, self.envs[0].observation_space
         obs = Composite(observation=Unbounded(shape=(n, *space.shape)), shape=(n,))
         for key, value in example.items():
@@ -102,6 +106,7 @@ class BatchedGymEnv(EnvBase):
         self._truncated = np.ones(n, bool)  # a slot is idle (never stepped) until it is reset
         self._done = np.ones(n, bool)
         self._running: list[int] = []  # the slots whose episode goes on: not done
+        self._running_slots = np.zeros(0, np.int64)  # the same, as an array
         self._action, self._action_np = None, None  # the last action tensor and its numpy view
         views = {
             "observation": self._obs,
@@ -122,7 +127,8 @@ class BatchedGymEnv(EnvBase):
 
     def _update_done(self) -> None:
         np.logical_or(self._terminated, self._truncated, out=self._done)
-        self._running = np.flatnonzero(~self._done).tolist()
+        self._running_slots = np.flatnonzero(~self._done)
+        self._running = self._running_slots.tolist()
 
     def _state(self, reward: bool) -> TensorDict:
         out = {
@@ -153,6 +159,8 @@ class BatchedGymEnv(EnvBase):
             self._record(i, obs, info)
             self._terminated[i] = self._truncated[i] = False
             self._reward[i] = 0.0
+            if self.batch is not None:
+                self.batch.reset(int(i))
         self._update_done()
         return self._state(reward=False)
 
@@ -161,6 +169,11 @@ class BatchedGymEnv(EnvBase):
         if action is not self._action:
             self._action, self._action_np = action, action.numpy()
         actions, ended = self._action_np, False
+        if self.batch is not None:
+            args = (self._obs, self._info, self._reward, self._terminated, self._truncated)
+            if self.batch.step(actions, self._running_slots, *args):
+                self._update_done()
+            return self._outputs if self.reuse_outputs else self._state(reward=True)
         for i in self._running:
             try:
                 obs, reward, terminated, truncated, info = self.envs[i].step(actions[i])
@@ -182,6 +195,21 @@ class BatchedGymEnv(EnvBase):
         for env in self.envs:
             env.close()
         super().close(raise_if_closed=raise_if_closed)
+
+
+def batched_stepper(copies: list[gym.Env], info_keys: Sequence[str]):  # noqa: ANN201 - the task's own type
+    """The envs' own way to step all of them as one, where their task offers it (a ``batched(copies,
+    info_keys)`` class method on a layer of the first env, such as ``envs.mujoco.MujocoTask``'s, that
+    returns None where it cannot take these envs); None steps them one by one. Such a stepper has
+    ``reset(slot)`` and ``step(actions, slots, obs, info, reward, terminated, truncated) -> ended``."""
+    layer = copies[0]
+    while True:
+        batched = getattr(type(layer), "batched", None)
+        if batched is not None:
+            return batched(copies, info_keys)
+        if not isinstance(layer, gym.Wrapper):
+            return None
+        layer = layer.env
 
 
 def make_gym_env(
