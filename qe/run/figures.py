@@ -9,10 +9,13 @@ import numpy as np
 from .outputs import atomic_write
 
 
-def square_extent(xy: np.ndarray, walls: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def square_extent(
+    xy: np.ndarray, walls: np.ndarray | None, marks: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(lower-left, upper-right) corners of a square view holding the points, the walls' boxes
-    (x0, x1, y0, y1 rows) and the start (0, 0), with a 5% margin."""
-    pts = [xy, np.zeros((1, 2))] + ([walls[:, [0, 2]], walls[:, [1, 3]]] if walls is not None else [])
+    (x0, x1, y0, y1 rows) and the marked points (the start, (0, 0) by default), with a 5% margin."""
+    marks = np.zeros((1, 2)) if marks is None else marks
+    pts = [xy, marks] + ([walls[:, [0, 2]], walls[:, [1, 3]]] if walls is not None else [])
     allp = np.concatenate([p for p in pts if len(p)])
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     pad = 0.05 * max(float((hi - lo).max()), 1.0)
@@ -26,11 +29,15 @@ def final_position_histogram(
     bc: np.ndarray, path: str | Path, geometry: dict | None, title: str, bins: int = 60
 ) -> Path:
     """2-D histogram of final (x, y) positions (the paper's per-run figure); the task's ``geometry``
-    (``Task.geometry``: its boxes, a trap's walls) as grey boxes, and the start, always in view."""
-    walls = np.asarray(geometry["boxes"], dtype=float).reshape(-1, 4) if geometry else None
+    (``Task.geometry``: its boxes, a trap's walls) as grey boxes, and the start (the geometry's ``start``,
+    else the origin) and any ``goal``, always in view."""
+    geometry = geometry or {}
+    walls = np.asarray(geometry["boxes"], dtype=float).reshape(-1, 4) if "boxes" in geometry else None
+    start = np.asarray(geometry.get("start", (0.0, 0.0)), dtype=float)
+    goal = np.asarray(geometry["goal"], dtype=float) if "goal" in geometry else None
     bc = np.asarray(bc, dtype=float)
     xy = bc[np.isfinite(bc).all(axis=1)]
-    lo, hi = square_extent(xy, walls)
+    lo, hi = square_extent(xy, walls, np.stack([start] if goal is None else [start, goal]))
     import matplotlib  # here, not at import: a run's start-up (and every worker's) need not load it
 
     matplotlib.use("Agg")
@@ -45,7 +52,9 @@ def final_position_histogram(
     if walls is not None:
         for x0, x1, y0, y1 in walls:  # under the cells, so that robots pinned at a wall show
             ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.35", alpha=0.6, zorder=0.5))
-    ax.plot([0], [0], marker="+", color="red", markersize=10, zorder=4, label="start")
+    ax.plot([start[0]], [start[1]], marker="+", color="red", markersize=10, zorder=4, label="start")
+    if goal is not None:
+        ax.plot([goal[0]], [goal[1]], marker="*", color="orange", markersize=10, zorder=4, label="goal")
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")

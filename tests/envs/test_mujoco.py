@@ -1,6 +1,5 @@
 """gymnasium's MuJoCo robots with the paper's task semantics (skipped where the [mujoco] extra is absent)."""
 
-import json
 import subprocess
 import sys
 
@@ -211,16 +210,20 @@ def test_the_deceptive_mujoco_humanoid_trains_from_the_command_line_and_renders(
 
 
 def test_a_run_stepped_in_place_equals_one_stepped_by_gymnasium(tmp_path):
-    """Through the whole framework: the same metrics, generation by generation, bit for bit."""
+    """Through the whole framework (in this process): the same metrics, generation by generation."""
+    from hydra import compose, initialize_config_module
+
+    from qe.run.launch import train
+
     args = ["env=mujoco_humanoid", "objective=quality_evolvability", *FAST, "population=8", "generations=2",
             "center_episodes=1", "env.task.max_steps=40", "env.task.batch_size=2"]  # fmt: skip
     rows = {}
     for step in ("false", "true"):
-        out = run_cli(*args, f"env.kwargs.gymnasium_step={step}", f"hydra.run.dir={tmp_path / step}")
-        assert out.returncode == 0, out.stderr
-        lines = (tmp_path / step / "metrics.jsonl").read_text().splitlines()
-        rows[step] = [{k: v for k, v in json.loads(line).items() if "wall" not in k and "per_s" not in k
-                       and "balance" not in k} for line in lines]  # fmt: skip
+        with initialize_config_module("conf", version_base="1.3"):
+            cfg = compose("config", overrides=[*args, f"env.kwargs.gymnasium_step={step}"])
+        lines = train(cfg, str(tmp_path / step)).outputs.read_metrics()
+        rows[step] = [{k: v for k, v in row.items() if "wall" not in k and "per_s" not in k
+                       and "balance" not in k} for row in lines]  # fmt: skip
     assert len(rows["false"]) == 2 and rows["false"] == rows["true"]
     assert rows["false"][-1]["fitness_std"] > 0  # the offspring differ: the comparison has something to see
 
@@ -293,3 +296,12 @@ def test_only_envs_it_can_step_as_one_are_stepped_as_one():
     assert BatchedGymEnv(2, "qe/MujocoAnt-v0", ["fitness", "bc"], gymnasium_step=True).batch is None
     outcome = {"fitness": "return", "bc": ["x_position"]}  # EpisodeOutcome around it: stepped one by one
     assert BatchedGymEnv(2, "qe/MujocoAnt-v0", ["fitness", "bc"], outcome).batch is None
+
+
+def test_the_training_loop_sees_the_tasks_walls_start_and_goal():
+    from qe.evaluation.tasks.gym import BatchedGymEnv
+
+    maze = BatchedGymEnv(1, "qe/MujocoAntMaze-v0", ["fitness", "bc"]).geometry
+    assert maze["start"] == list(MAZE_START) and maze["goal"] == list(MAZE_GOAL) and len(maze["boxes"]) == 7
+    assert len(BatchedGymEnv(1, "qe/DeceptiveMujocoHumanoid-v0", ["fitness", "bc"]).geometry["boxes"]) == 3
+    assert BatchedGymEnv(1, "qe/MujocoAnt-v0", ["fitness", "bc"]).geometry is None

@@ -21,3 +21,12 @@ def test_every_offspring_and_wall_is_inside_the_view(tmp_path):
     assert (everything > lo).all() and (everything < hi).all()
     path = final_position_histogram(xy, tmp_path / "f.png", {"boxes": WALLS.tolist()}, "t")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_maze_is_in_view_with_its_own_start_and_goal(tmp_path):
+    xy = np.random.default_rng(1).normal(0.0, 1.0, size=(200, 2))
+    geometry = {"boxes": WALLS.tolist(), "start": [-25.0, -25.0], "goal": [35.0, -25.0]}
+    lo, hi = square_extent(xy, WALLS, np.array([geometry["start"], geometry["goal"]]))
+    assert (lo < [-25.0, -25.0]).all() and (hi > [35.0, -25.0]).all()
+    path = final_position_histogram(xy, tmp_path / "m.png", geometry, "t")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

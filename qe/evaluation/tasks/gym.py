@@ -47,7 +47,10 @@ def _probe(
         raise ValueError(
             f"env {env_id!r} does not report {err.args[0]!r} in its info (it reports {sorted(raw)})"
         ) from None
-    geometry = getattr(probe.unwrapped, "geometry", None)
+    try:  # on the env or on any of its wrappers (a task such as envs.mujoco.MujocoTask wraps gymnasium's)
+        geometry = probe.get_wrapper_attr("geometry")
+    except AttributeError:
+        geometry = None
     probe.close()
     missing = [k for k in info_keys if k not in info]
     if missing:
