@@ -39,6 +39,7 @@ import numba
 import numpy as np
 
 from .directions import DIRECTIONS
+from .kernels import clip
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering unless the user chose a backend
 
@@ -366,14 +367,6 @@ def _outcome(x, y, dx, dy, kind, escape_x):  # noqa: ANN001, ANN202 - float32 (x
 
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
-def _clip(v: float, low: float, high: float) -> float:
-    """min(max(v, low), high) as NumPy's ``minimum``/``maximum`` give it: NaN stays NaN."""
-    if v != v:
-        return v
-    return low if v < low else (high if v > high else v)
-
-
-@numba.njit(cache=True, nogil=True, boundscheck=False)
 def _position(humanoid, xpos, body, masses, mass):  # noqa: ANN001, ANN202
     """The (x, y) the forward reward differences (``InPlaceStep.position``; the Humanoid's summed in body
     order)."""
@@ -388,7 +381,7 @@ def _before_step(slots, actions, low, high, ctrls, humanoid, xpos, body, masses,
     for k in slots:
         ctrl, action = ctrls[k], actions[k]
         for j in range(ctrl.shape[0]):
-            ctrl[j] = _clip(np.float64(action[j]), low[j], high[j])
+            ctrl[j] = clip(np.float64(action[j]), low[j], high[j])
         before[k, 0], before[k, 1] = _position(humanoid, xpos[k], body, masses, mass)
 
 
@@ -431,7 +424,7 @@ def _after_step(  # noqa: ANN202 - one pass over the slots: every array the step
         for p in range(parts):
             source = sources[k * parts + p]
             for i in range(source.shape[0]):
-                row[j] = _clip(source[i], f_low, f_high) if clipped[p] else source[i]
+                row[j] = clip(source[i], f_low, f_high) if clipped[p] else source[i]
                 j += 1
         for i in range(tail):  # the direction, after the env's own observation
             row[j + i] = directions[k, i]
@@ -449,11 +442,11 @@ def _after_step(  # noqa: ANN202 - one pass over the slots: every array the step
         if humanoid:
             for i in range(force.shape[0]):
                 contact += force[i] * force[i]
-            contact_cost = _clip(w_contact * contact, c_low, c_high)
+            contact_cost = clip(w_contact * contact, c_low, c_high)
             healthy = z_low < q[2] < z_high
         else:
             for i in range(force.shape[0]):
-                f = _clip(force[i], f_low, f_high)
+                f = clip(force[i], f_low, f_high)
                 contact += f * f
             contact_cost = w_contact * contact
             finite = np.isfinite(q).all() and np.isfinite(v).all()

@@ -60,6 +60,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from .directions import DIRECTIONS as DIRECTION_VECTORS
+from .kernels import clip
 
 DIRECTIONS = torch.from_numpy(DIRECTION_VECTORS.copy())  # torch's view of the tasks' 8 directions
 DYNAMICS = ("unicycle", "clamped_unicycle", "reversing_unicycle", "soft_reversing_unicycle", "velocity")
@@ -330,14 +331,6 @@ _NOTHING: dict[str, np.ndarray] = {}  # no results (advance only)
 
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
-def _clip(x: float, lo: float, hi: float) -> float:
-    """x within [lo, hi], NaN kept (as numpy's minimum and maximum keep it)."""
-    if x != x:
-        return x
-    return lo if x < lo else (hi if x > hi else x)
-
-
-@numba.njit(cache=True, nogil=True, boundscheck=False)
 def _collide(px, py, dx, dy, walls):  # float32 scalars and (n_walls, 4) boxes: numba types them
     """The position after the move (dx, dy) from (px, py): first along x, stopped at the first face of a
     wall [x_lo, x_hi, y_lo, y_hi] entered, then along y from there, likewise."""
@@ -392,11 +385,11 @@ def _controls(dynamics, c, ax, ay, v):
     if dynamics == _SOFT:  # softsign controls, the speed's hard limits
         a0, a1 = ax / (one + abs(ax)), ay / (one + abs(ay))
         free = v + c[_ACCEL] * a0
-        sp = _clip(free, c[_LOW], top)
+        sp = clip(free, c[_LOW], top)
         return a1, sp, abs(a0) > c[_FLAT] or free != sp, abs(a1) > c[_FLAT], sp == zero
-    a0, a1 = _clip(ax, -one, one), _clip(ay, -one, one)  # clamped (no reverse) or reversing: hard limits
+    a0, a1 = clip(ax, -one, one), clip(ay, -one, one)  # clamped (no reverse) or reversing: hard limits
     free = v + c[_ACCEL] * a0
-    sp = _clip(free, c[_LOW], top)
+    sp = clip(free, c[_LOW], top)
     return a1, sp, abs(ax) >= one or free != sp, abs(ay) >= one, sp == zero
 
 

@@ -1,0 +1,13 @@
+"""Scalar helpers the envs' compiled kernels share (numba)."""
+
+from __future__ import annotations
+
+import numba
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def clip(x: float, lo: float, hi: float) -> float:
+    """x within [lo, hi], NaN kept (as NumPy's ``minimum`` and ``maximum`` keep it)."""
+    if x != x:
+        return x
+    return lo if x < lo else (hi if x > hi else x)
