@@ -179,7 +179,7 @@ class InPlaceStep:
         return self.qpos[:2].astype(np.float32)
 
     def __call__(self, action: np.ndarray) -> tuple:
-        a, sum_of = self.action, np.add.reduce  # np.sum's own reduction, without its wrapper
+        a = self.action
         np.minimum(np.maximum(action, self.low, out=a), self.high, out=a)
         x0, y0 = self.position()
         self.ctrl[:] = a
@@ -191,20 +191,17 @@ class InPlaceStep:
         (min_z, max_z), z = self.healthy_z, self.qpos[2]
         if self.humanoid:
             healthy = min_z < z < max_z
-            ctrl_cost = ctrl_weight * sum_of(np.square(self.ctrl, out=self.squares), axis=None)
-            contact_cost = contact_weight * sum_of(np.square(self.cfrc, out=self.forces), axis=None)
+            ctrl_cost = ctrl_weight * np.sum(np.square(self.ctrl, out=self.squares))
+            contact_cost = contact_weight * np.sum(np.square(self.cfrc, out=self.forces))
             low, high = self.contact_cost_range
             contact_cost = min(max(contact_cost, low), high)
         else:
             low, high = self.contact_force_range
             np.minimum(np.maximum(self.cfrc, low, out=self.forces), high, out=self.forces)
-            # a finite sum has no infinite nor NaN term; only otherwise is each one looked at
-            finite = np.isfinite(sum_of(self.qpos) + sum_of(self.qvel)) or (
-                np.isfinite(self.qpos).all() and np.isfinite(self.qvel).all()
-            )
+            finite = np.isfinite(self.qpos).all() and np.isfinite(self.qvel).all()
             healthy = finite and min_z <= z <= max_z
-            ctrl_cost = ctrl_weight * sum_of(np.square(a, out=self.squares), axis=None)
-            contact_cost = contact_weight * sum_of(np.square(self.forces), axis=None)
+            ctrl_cost = ctrl_weight * np.sum(np.square(a, out=self.squares))
+            contact_cost = contact_weight * np.sum(np.square(self.forces))
         for target, source in self.copies:
             target[:] = source
         forward_reward = x_velocity * forward_weight
@@ -386,73 +383,65 @@ def _before_step(slots, actions, low, high, ctrls, humanoid, xpos, body, masses,
 
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
-def _after_step(  # noqa: ANN202 - one pass over the slots: every array the step reads or writes
-    slots,
-    humanoid,
-    sources,
-    clipped,
-    qpos,
-    qvel,
-    cfrc,
-    ctrls,
-    xpos,
-    body,
-    masses,
-    mass,
-    directions,
-    tail,
-    settings,
-    kind,
-    steps,
-    limit,
-    before,
-    obs,
-    bc,
-    fitness,
-    escaped,
-    reward,
-    terminated,
-    truncated,
-):  # noqa: ANN001
-    """After the physics: each stepped slot's observation row (float32), BC, fitness, escape, reward and
-    ends, as ``InPlaceStep`` and ``MujocoTask`` compute them (the reward's sums in index order)."""
+def _observation_row(row, sources, first, clipped, low, high, direction, tail):  # noqa: ANN001, ANN202
+    """One slot's observation, float32: its parts ``sources[first:first + len(clipped)]`` in turn (those
+    ``clipped`` marks, the contact forces, clipped into [low, high]), then ``tail`` entries of its
+    direction."""
+    j = 0
+    for p in range(clipped.shape[0]):
+        source = sources[first + p]
+        for i in range(source.shape[0]):
+            row[j] = clip(source[i], low, high) if clipped[p] else source[i]
+            j += 1
+    for i in range(tail):
+        row[j + i] = direction[i]
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _health_and_reward(humanoid, q, v, force, ctrl, moved, settings):  # noqa: ANN001, ANN202
+    """Whether the robot is healthy after the step, and gymnasium's reward (``moved``: the x the forward
+    reward differences; its sums in index order, not NumPy's pairwise one)."""
     dt, w_forward, w_healthy, w_ctrl, w_contact = settings[0:5]
     z_low, z_high, f_low, f_high, c_low, c_high = settings[5:11]
+    ctrl_cost = contact = 0.0
+    for i in range(ctrl.shape[0]):
+        ctrl_cost += ctrl[i] * ctrl[i]
+    if humanoid:
+        for i in range(force.shape[0]):
+            contact += force[i] * force[i]
+        contact_cost = clip(w_contact * contact, c_low, c_high)
+        healthy = z_low < q[2] < z_high
+    else:
+        for i in range(force.shape[0]):
+            f = clip(force[i], f_low, f_high)
+            contact += f * f
+        contact_cost = w_contact * contact
+        healthy = np.isfinite(q).all() and np.isfinite(v).all() and z_low <= q[2] <= z_high
+    forward = moved / dt * w_forward
+    return healthy, (forward + healthy * w_healthy) - (w_ctrl * ctrl_cost + contact_cost)
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False)
+def _after_step(  # noqa: ANN202 - one pass over the slots: every array the step reads or writes
+    slots, humanoid, sources, clipped, qpos, qvel, cfrc, ctrls, xpos, body, masses, mass, directions, tail,
+    settings, kind, steps, limit, before, obs, bc, fitness, escaped, reward, terminated, truncated,
+):  # noqa: ANN001  # fmt: skip
+    """After the physics: each stepped slot's observation row (float32), BC, fitness, escape, reward and
+    ends, as ``InPlaceStep`` and ``MujocoTask`` compute them (the reward to rounding)."""
     terminate, parts, ended = settings[11] != 0.0, clipped.shape[0], False
+    f_low, f_high = settings[7], settings[8]
     for k in slots:
-        row, j = obs[k], 0
-        for p in range(parts):
-            source = sources[k * parts + p]
-            for i in range(source.shape[0]):
-                row[j] = clip(source[i], f_low, f_high) if clipped[p] else source[i]
-                j += 1
-        for i in range(tail):  # the direction, after the env's own observation
-            row[j + i] = directions[k, i]
-        q, v, force, ctrl = qpos[k], qvel[k], cfrc[k], ctrls[k]
+        q, direction = qpos[k], directions[k]
+        _observation_row(obs[k], sources, k * parts, clipped, f_low, f_high, direction, tail)
         x1, y1 = _position(humanoid, xpos[k], body, masses, mass)
         if humanoid:
             bc[k, 0], bc[k, 1] = np.float32(x1), np.float32(y1)
         else:
             bc[k, 0], bc[k, 1] = np.float32(q[0]), np.float32(q[1])
-        d = directions[k]
-        fitness[k], escaped[k] = _outcome(bc[k, 0], bc[k, 1], d[0], d[1], kind, ESCAPE_X)
-        ctrl_cost = contact = 0.0
-        for i in range(ctrl.shape[0]):
-            ctrl_cost += ctrl[i] * ctrl[i]
-        if humanoid:
-            for i in range(force.shape[0]):
-                contact += force[i] * force[i]
-            contact_cost = clip(w_contact * contact, c_low, c_high)
-            healthy = z_low < q[2] < z_high
-        else:
-            for i in range(force.shape[0]):
-                f = clip(force[i], f_low, f_high)
-                contact += f * f
-            contact_cost = w_contact * contact
-            finite = np.isfinite(q).all() and np.isfinite(v).all()
-            healthy = finite and z_low <= q[2] <= z_high
-        forward = (x1 - before[k, 0]) / dt * w_forward
-        reward[k] = (forward + healthy * w_healthy) - (w_ctrl * ctrl_cost + contact_cost)
+        fitness[k], escaped[k] = _outcome(bc[k, 0], bc[k, 1], direction[0], direction[1], kind, ESCAPE_X)
+        healthy, reward[k] = _health_and_reward(
+            humanoid, q, qvel[k], cfrc[k], ctrls[k], x1 - before[k, 0], settings
+        )
         steps[k] += 1
         terminated[k] = terminate and not healthy
         truncated[k] = limit > 0 and steps[k] >= limit

@@ -107,12 +107,8 @@ class BareMujoco:
         kwargs = dict(envs.registry_kwargs(env_id(robot)))
         self._env = MujocoTask(**kwargs, terminate_when_unhealthy=False, max_episode_steps=10**9)
         inner = self._env.unwrapped
-        self._model, self._data, self._skip, self._mj_step = (
-            inner.model,
-            inner.data,
-            inner.frame_skip,
-            mujoco.mj_step,
-        )
+        self._model, self._data, self._skip = inner.model, inner.data, inner.frame_skip
+        self._mj_step = mujoco.mj_step
 
     def reset(self, seed: int) -> None:
         self._env.reset(seed=seed)
@@ -145,11 +141,11 @@ def _bare_rate(robot: str, episodes: list[tuple[int, np.ndarray]], worlds: int =
     """Bare physics rate replaying ``episodes``, ``worlds`` at a time in as many envs stepped in turn (as
     a worker steps its slots): ``worlds > 1`` measures what interleaving the worlds costs the physics."""
     torch.set_num_threads(1)
-    envs_ = [physics(robot) for _ in range(worlds)]
+    loops = [physics(robot) for _ in range(worlds)]
     steps, seconds = 0, 0.0
     for start in range(0, len(episodes), worlds):
         part = episodes[start : start + worlds]
-        batch = list(zip(envs_[: len(part)], part, strict=True))
+        batch = list(zip(loops[: len(part)], part, strict=True))
         for env, (seed, _) in batch:
             env.reset(seed=seed)
         t0 = time.perf_counter()
