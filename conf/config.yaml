@@ -30,6 +30,9 @@ obs_norm:                 # running observation statistics (OpenAI ES / E-ES)
   clip: 5.0
   min_var: 0.01
 
+qd:                       # every run's QD measures: the archive of its measured centres over the task's grid (env.archive)
+  heatmap_every: 50       # its heatmap every this many generations and the last (archive/gen_NNNNN.png, and W&B); 0: none
+
 output:
   population_every: 10    # offspring fitness/BC snapshots (population/*.npz); the last generation always
   histogram: true         # final_positions.png: 2-D histogram of the last generation's final (x, y)

@@ -18,11 +18,13 @@ if TYPE_CHECKING:
     from qe.parts import Generation
 
 ARCHIVE_RULES = ("center", "offspring", "none")
+DISTANCES = ("plain", "squared")
 
 
 class Novelty(Objective):
     """N(BC_i) = mean Euclidean distance from BC_i to its k nearest archive entries (k = min(k, N)); zeros
-    for an empty archive.
+    for an empty archive. ``distance: squared`` averages the squared distances instead, as ME-ES's code
+    does (Conti et al.'s and QDax's are plain).
 
     The archive is this objective's state (checkpointed). ``archive_add`` decides what joins it:
     ``center`` (Conti et al.'s, as the configs set it) the BC of each new policy (the mean of its centre
@@ -34,9 +36,10 @@ class Novelty(Objective):
     it against chunked ``torch.cdist`` + ``topk`` at paper scale.
     """
 
-    def __init__(self, k: int, archive_add: str) -> None:
+    def __init__(self, k: int, archive_add: str, distance: str) -> None:
         self.k = checks.integer("k", k, low=1)
         self.archive_add = checks.choice("archive_add", archive_add, ARCHIVE_RULES)
+        self.distance = checks.choice("distance", distance, DISTANCES)
         self.archive = torch.zeros(0, 0, dtype=torch.float64)
 
     def add(self, bc: Tensor) -> None:
@@ -52,13 +55,25 @@ class Novelty(Objective):
 
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:
         """N (P,) for BCs (P, d) against the archive."""
+        return self.novelty(bc)
+
+    def novelty(self, bc: Tensor, members: bool = False) -> Tensor:
+        """N (P,) for BCs (P, d). ``members``: BCs that are archive entries themselves (MAP-Elites'
+        elites), as ME-ES's code scores them: of the k nearest, an entry at distance 0 (itself) is left
+        out, so the mean is over the k − 1 others (0 where there are none)."""
         b = bc.detach().double().reshape(bc.shape[0], -1)
         n = len(self.archive)
         if n == 0:
             return torch.zeros(b.shape[0], dtype=torch.float64)
         k = min(self.k, n)
         dist, _ = cKDTree(self.archive.numpy()).query(b.numpy(), k=k)
-        return torch.from_numpy(np.asarray(dist, dtype=np.float64).reshape(b.shape[0], k).mean(axis=1))
+        dist = np.asarray(dist, dtype=np.float64).reshape(b.shape[0], k)
+        if self.distance == "squared":
+            dist = dist**2
+        if not members:
+            return torch.from_numpy(dist.mean(axis=1))
+        rows = [row[1:] if row[0] == 0 else row for row in dist]
+        return torch.tensor([row.mean() if len(row) else 0.0 for row in rows], dtype=torch.float64)
 
     def observe(self, center: Evaluation, generation: int) -> None:
         """Conti et al.: each policy's BC joins the archive when it is first measured, so the current policy
@@ -80,4 +95,5 @@ class Novelty(Objective):
         self.archive = state["archive"].clone().double()
 
     def __repr__(self) -> str:
-        return f"Novelty(k={self.k}, archive_add={self.archive_add!r}, archive={len(self.archive)} entries)"
+        rules = f"k={self.k}, archive_add={self.archive_add!r}, distance={self.distance!r}"
+        return f"Novelty({rules}, archive={len(self.archive)} entries)"

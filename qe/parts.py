@@ -47,8 +47,9 @@ class Generation:
 
     ``evaluation`` holds the offspring's episodes, ``center`` the episodes of the centre they were drawn
     around, ``utilities`` the ranker's u (P,), ``gradient`` the strategy's step direction, ``row`` the
-    metrics row (set before the logger's ``update``) and ``snapshot`` whether the run keeps this
-    generation's population.
+    metrics row (set before the logger's ``update``), ``snapshot`` whether the run keeps this
+    generation's population and ``images`` what a part drew of it in the run directory (key → path),
+    which the logger records.
     """
 
     index: int
@@ -59,6 +60,7 @@ class Generation:
     gradient: Tensor | None = None
     row: dict = field(default_factory=dict)
     snapshot: bool = False
+    images: dict[str, Path] = field(default_factory=dict)
 
 
 @dataclass

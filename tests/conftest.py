@@ -18,8 +18,11 @@ def _method(name: str):
 
 METHODS = group_options("objective")  # every method the config offers
 COLORS = {m: _method(m).objective.color for m in METHODS}  # each method's colour in the figures
-NOVELTY_METHODS = [m for m in METHODS if "novelty" in _method(m).objective.objectives]  # Conti et al.'s kin
-OTHER_METHODS = [m for m in METHODS if m not in NOVELTY_METHODS]  # ES and the evolvability methods
+ME_METHODS = [m for m in METHODS if "phases" in _method(m).objective]  # ME-ES and kin: a MAP-Elites archive
+NOVELTY_METHODS = [  # Conti et al.'s kin
+    m for m in METHODS if "novelty" in _method(m).objective.objectives and m not in ME_METHODS
+]
+OTHER_METHODS = [m for m in METHODS if m not in NOVELTY_METHODS + ME_METHODS]  # ES and the evolvability ones
 ENVS = group_options("env")
 POINT_ENVS = [e for e in ENVS if e.endswith("point") or e == "point"]
 

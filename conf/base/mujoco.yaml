@@ -2,6 +2,9 @@
 # gymnasium's Ant-v5 and Humanoid-v5 with the paper's task semantics (envs.mujoco.MujocoTask), K copies
 # stepped behind one TorchRL env, with the paper's 2 × 256 tanh policy. gymnasium.make gets env.kwargs
 # (+env.kwargs.terminate_when_unhealthy=false).
+defaults:
+  - /base/archive@archive   # the MAP-Elites grid over the BC (ME-ES)
+  - _self_
 kwargs:
   gymnasium_step: false   # true: gymnasium's own step (the same numbers as the in-place step, slower)
 info_keys: [fitness, bc]

@@ -1,5 +1,8 @@
 # Shared by the point-robot envs (env/point.yaml and the others): a unicycle that starts at rest facing +x
 # (envs/point.py), 500 robots stepped together per worker behind one TorchRL env.
+defaults:
+  - /base/archive@archive   # the MAP-Elites grid over the BC (ME-ES)
+  - _self_
 paper_generations: 200
 task:
   _target_: qe.evaluation.tasks.EnvTask

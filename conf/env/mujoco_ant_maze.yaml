@@ -9,3 +9,7 @@ id: qe/MujocoAntMaze-v0
 paper_generations: 1000   # ME-ES's: 100 parents × 10 ES generations
 task:
   max_steps: 3000         # the maze's own time limit (envs.mujoco.MAZE_STEPS) ends episodes at the same step
+archive:                  # ME-ES's maze grid: 10 × 10 cells over [−40, 40]²
+  dims: [10, 10]
+  ranges: [[-40, 40], [-40, 40]]
+  qd_score_offset: -100   # the fitness is −distance to the goal, at most the arena's diagonal (99 m)

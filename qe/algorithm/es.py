@@ -28,7 +28,8 @@ class Offspring:
 
     The episodes of generation ``generation`` of run ``seed`` are seeded from those two numbers. The
     evaluation runs ``center_episodes`` noiseless episodes of ``center`` in the offspring's stream, unless
-    the strategy measured the centre itself (``center_evaluation``, then ``center_episodes`` is 0).
+    the strategy measured the centre itself (``center_evaluation``, then ``center_episodes`` is 0). A
+    strategy that alternates what it selects for (ME-ES's explore and exploit) names the ``phase``.
     """
 
     center: Tensor
@@ -42,6 +43,7 @@ class Offspring:
     center_episodes: int
     center_evaluation: Evaluation | None = None
     parent: int = 0  # which of the strategy's centres the offspring came from
+    phase: str | None = None  # which of the method's phases ranks them (``Selection``); None: every objective
 
     @property
     def size(self) -> int:

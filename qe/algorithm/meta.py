@@ -35,22 +35,17 @@ class Agent:
     measured: Evaluation | None = None
 
     def state_dict(self) -> dict:
-        ev = self.measured
         return {
             "center": self.center.detach().clone(),
             "optimizer": self.optimizer.state_dict(),
-            "measured": None if ev is None else {"fitness": ev.fitness, "bc": ev.bc, "extras": ev.extras},
+            "measured": None if self.measured is None else self.measured.outcomes(),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.center.data.copy_(state["center"])
         self.optimizer.load_state_dict(state["optimizer"])
-        m = state["measured"]
-        self.measured = (
-            None
-            if m is None
-            else Evaluation(torch.arange(m["fitness"].numel()), m["fitness"], m["bc"], dict(m["extras"]))
-        )
+        saved = state["measured"]
+        self.measured = None if saved is None else Evaluation.from_outcomes(saved)
 
     def fitness(self) -> float:
         """The mean fitness of its measured episodes (−inf before the first measurement)."""

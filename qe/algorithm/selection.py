@@ -4,11 +4,15 @@ The data path of one generation is evaluation → scores S (P × k, one column p
 (P,). ``Selection`` is a part (``qe.parts``) made of parts: it hands every hook to its objectives, in
 order, then to its ranker, names their metrics after them and composes their states, so an objective or a
 ranker that keeps state (a novelty archive, an adaptive weight) keeps it through a resume.
+
+A method may name ``phases``: for each phase a strategy can be in (ME-ES's ``explore`` and ``exploit``),
+the objectives whose columns the ranker ranks then. Every objective still scores every generation (a
+novelty archive keeps growing in an exploit phase); the phase chooses the columns.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import torch
 from torch import Tensor
@@ -30,9 +34,15 @@ def objective_count(low: int, high: int | None) -> str:
 
 
 class Selection(Part):
-    """Scores offspring with ``objectives`` (in order) and ranks them with ``ranker``."""
+    """Scores offspring with ``objectives`` (in order) and ranks them with ``ranker``: all of them, or in
+    a phase the objectives ``phases`` names for it."""
 
-    def __init__(self, objectives: Mapping[str, Objective], ranker: Ranker) -> None:
+    def __init__(
+        self,
+        objectives: Mapping[str, Objective],
+        ranker: Ranker,
+        phases: Mapping[str, Sequence[str]] | None = None,
+    ) -> None:
         if not objectives:
             raise ValueError("objectives={} is not allowed; it must name at least one objective")
         for name, obj in objectives.items():
@@ -41,11 +51,19 @@ class Selection(Part):
         if not isinstance(ranker, Ranker):
             raise ValueError(f"ranker is a {type(ranker).__name__}, not a qe.algorithm.rankers.Ranker")
         self.objectives, self.ranker = dict(objectives), ranker
-        low, high = ranker.objectives
-        k = len(self.objectives)
-        if k < low or (high is not None and k > high):
-            wants = objective_count(low, high)
-            raise ValueError(f"{type(ranker).__name__} ranks {wants}, got {k}: {list(self.objectives)}")
+        self.phases = {str(phase): list(names) for phase, names in (phases or {}).items()}
+        for phase, names in self.phases.items():
+            unknown = [name for name in names if name not in self.objectives]
+            if unknown or not names or len(set(names)) != len(names):
+                raise ValueError(
+                    f"phases.{phase}={names} is not allowed; it must name distinct objectives of the method "
+                    f"{list(self.objectives)}"
+                )
+        for names in [list(self.objectives)] if not self.phases else self.phases.values():
+            low, high = ranker.objectives
+            if len(names) < low or (high is not None and len(names) > high):
+                wants = objective_count(low, high)
+                raise ValueError(f"{type(ranker).__name__} ranks {wants}, got {len(names)}: {names}")
 
     @property
     def parts(self) -> list[Part]:
@@ -56,15 +74,28 @@ class Selection(Part):
         cols = [obj(fitness=ev.fitness, bc=ev.bc, **ev.extras) for obj in self.objectives.values()]
         return torch.stack([c.double().reshape(-1) for c in cols], dim=1)
 
-    def utilities(self, ev: Evaluation) -> Tensor:
-        """u (P,): the valid offspring ranked among themselves; invalid ones (non-finite physics) get the
-        lowest utility handed out, so the update moves away from them, and no NaN reaches the ranking."""
+    def columns(self, phase: str | None) -> list[int]:
+        """Which score columns the ranker ranks in ``phase`` (None: every objective's)."""
+        if phase is None:
+            if self.phases:
+                raise ValueError(f"the method ranks by phase ({list(self.phases)}); its strategy names none")
+            return list(range(len(self.objectives)))
+        if phase not in self.phases:
+            raise ValueError(f"phase {phase!r} is not one the method ranks: {list(self.phases)}")
+        names = list(self.objectives)
+        return [names.index(name) for name in self.phases[phase]]
+
+    def utilities(self, ev: Evaluation, phase: str | None = None) -> Tensor:
+        """u (P,): the valid offspring ranked among themselves (on ``phase``'s objectives); invalid ones
+        (non-finite physics) get the lowest utility handed out, so the update moves away from them, and
+        no NaN reaches the ranking."""
+        columns = self.columns(phase)
         valid = valid_mask(ev)
         if bool(valid.all()):
-            return self.ranker(self.scores(ev)).double()
+            return self.ranker(self.scores(ev)[:, columns]).double()
         utilities = torch.zeros(ev.fitness.numel(), dtype=torch.float64)
         if int(valid.sum()) >= 2:
-            ranked = self.ranker(self.scores(ev.where(valid))).double()
+            ranked = self.ranker(self.scores(ev.where(valid))[:, columns]).double()
             utilities[valid] = ranked
             utilities[~valid] = ranked.min()
         return utilities

@@ -29,6 +29,8 @@ class Strategy(Part, ABC):
 
     #: Constructor arguments whose config value names an objective; the builder passes the objective.
     objective_arguments: ClassVar[tuple[str, ...]] = ()
+    #: The phases its offspring may be in (``Offspring.phase``): the method's ``phases`` must rank each.
+    phases: tuple[str, ...] = ()
 
     @abstractmethod
     def ask(self, generation: int) -> Offspring:

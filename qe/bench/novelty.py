@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> dict:
     )
     for n in [int(x) for x in args.archives.split(",")]:
         archive = torch.randn(n, args.dim, generator=gen, dtype=torch.float64)
-        novelty = Novelty(k=10, archive_add="none")
+        novelty = Novelty(k=10, archive_add="none", distance="plain")
         novelty.add(archive)
         ours = novelty(fitness=bc[:, 0], bc=bc)
         ref = torch_novelty(bc, archive, 10)

@@ -71,6 +71,16 @@ class Evaluation:
             obs_count=None if keep is None else self.obs_count[keep],
         )
 
+    def outcomes(self) -> dict:
+        """Fitness, BC and extras: what a strategy keeps of a measured centre in its checkpoint."""
+        return {"fitness": self.fitness, "bc": self.bc, "extras": dict(self.extras)}
+
+    @classmethod
+    def from_outcomes(cls, saved: dict) -> Evaluation:
+        """The evaluation ``outcomes`` kept, its jobs numbered from 0."""
+        n = saved["fitness"].numel()
+        return cls(torch.arange(n), saved["fitness"], saved["bc"], dict(saved["extras"]))
+
     def where(self, mask: Tensor) -> Evaluation:
         """The jobs in boolean ``mask``: fitness, BC and extras only (what objectives score)."""
         extras = {k: v[mask] for k, v in self.extras.items()}

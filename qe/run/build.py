@@ -22,6 +22,7 @@ from qe.evaluation.tasks import Task
 from . import budget
 from .config import ConfigError, build_node, check_top_level, locate
 from .loggers import GuardedLogger, Logger
+from .qd import QDMeasures
 from .settings import Launch, Method, Outputs
 from .trainer import check_loop
 
@@ -35,6 +36,7 @@ class RunParts:
     launch: Launch
     output: Outputs
     method: Method
+    qd: QDMeasures | None  # the QD measures, for a task with an archive grid (``env.archive``)
 
 
 def plain(cfg: DictConfig, path: str, cls):
@@ -67,8 +69,10 @@ def build(
     launch, output, method = checked or settings(cfg)
     objectives = {name: build_node(cfg, f"objective.objectives.{name}") for name in cfg.objective.objectives}
     ranker = build_node(cfg, "objective.ranker")
+    phases = OmegaConf.select(cfg, "objective.phases", default=None)
+    phases = OmegaConf.to_container(phases, resolve=True) if phases is not None else None
     try:
-        selection = Selection(objectives, ranker)
+        selection = Selection(objectives, ranker, phases)
     except ValueError as err:
         raise ConfigError(f"objective: {err}") from err
     task = build_node(cfg, "env.task")
@@ -90,10 +94,33 @@ def build(
         except ValueError as err:
             raise ConfigError(str(err)) from err
     strategy = build_strategy(cfg, objectives, task)
+    check_phases(strategy, selection)
     logger = build_node(cfg, "logger")
     if not isinstance(logger, Logger):
         raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.run.loggers.Logger")
-    return RunParts(strategy, task, selection, GuardedLogger(logger), launch, output, method)
+    return RunParts(strategy, task, selection, GuardedLogger(logger), launch, output, method, build_qd(cfg))
+
+
+def build_qd(cfg: DictConfig) -> QDMeasures | None:
+    """The QD measures over the task's grid, or None for a task without one (``env.archive``)."""
+    if OmegaConf.select(cfg, "env.archive", default=None) is None:
+        return None
+    archive = build_node(cfg, "env.archive")
+    try:
+        return QDMeasures(archive, cfg.qd.heatmap_every)
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+
+
+def check_phases(strategy: Strategy, selection: Selection) -> None:
+    """The strategy's phases are those the method ranks (both none, for most methods)."""
+    ours, ranked = list(strategy.phases), list(selection.phases)
+    if set(ours) != set(ranked):
+        raise ConfigError(
+            f"strategy.phases={ours} is not allowed with objective.phases {ranked}: the strategy must be in "
+            "exactly the phases the method ranks (a method with phases needs a strategy that has them, "
+            "such as strategy=map_elites)"
+        )
 
 
 def build_strategy(cfg: DictConfig, objectives: dict, task: Task) -> Strategy:

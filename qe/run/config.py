@@ -15,6 +15,7 @@ from typing import Any
 from hydra.errors import InstantiationException
 from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import InterpolationKeyError
 
 from qe import checks
 
@@ -153,6 +154,11 @@ def named(cfg: DictConfig, path: str, cls, error: Exception, given: Iterable[str
         if keyword is not None:
             return ConfigError(str(keyword))
     text = str(error).splitlines()[0] if str(error) else type(error).__name__
+    if isinstance(error, InterpolationKeyError):  # a key the node refers to (``${env.archive}``) is absent
+        missing = re.search(r"'([^']+)'", text)
+        missing = missing.group(1) if missing else text
+        where = f" (env={cfg.env.name} has none)" if missing.startswith("env.") and "env" in cfg else ""
+        return ConfigError(f"{path} needs {missing}, which this config does not have{where}")
     found = re.match(r"(\w+)([.=])", text)
     if isinstance(error, ValueError) and found and cls is not None and found.group(1) in checks.settings(cls):
         key = source_key(cfg, path, found.group(1))

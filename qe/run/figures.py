@@ -1,4 +1,5 @@
-"""Figures: the 2-D histogram of a generation's final positions, with what the task draws (its walls)."""
+"""Figures of the (x, y) plane with what the task draws (its walls, start and goal): the 2-D histogram of a
+generation's final positions, and a MAP-Elites archive's heatmap (``qe.algorithm.archive``)."""
 
 from __future__ import annotations
 
@@ -31,32 +32,59 @@ def final_position_histogram(
     """2-D histogram of final (x, y) positions (the paper's per-run figure); the task's ``geometry``
     (``Task.geometry``: its boxes, a trap's walls) as grey boxes, and the start (the geometry's ``start``,
     else the origin) and any ``goal``, always in view."""
-    geometry = geometry or {}
-    walls = np.asarray(geometry["boxes"], dtype=float).reshape(-1, 4) if "boxes" in geometry else None
-    start = np.asarray(geometry.get("start", (0.0, 0.0)), dtype=float)
-    goal = np.asarray(geometry["goal"], dtype=float) if "goal" in geometry else None
+    walls, marks = geometry_parts(geometry)
     bc = np.asarray(bc, dtype=float)
     xy = bc[np.isfinite(bc).all(axis=1)]
-    lo, hi = square_extent(xy, walls, np.stack([start] if goal is None else [start, goal]))
-    import matplotlib  # here, not at import: a run's start-up (and every worker's) need not load it
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
-
+    lo, hi = square_extent(xy, walls, marks)
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5))
     h = ax.hist2d(
         xy[:, 0], xy[:, 1], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]], cmap="viridis", cmin=1
     )
     fig.colorbar(h[3], ax=ax, label="offspring")
+    draw_geometry(ax, geometry)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    return save_plane(fig, ax, path, title)
+
+
+def pyplot():
+    """matplotlib's pyplot on the Agg backend, imported here and not at import: a run's start-up (and
+    every worker's) need not load it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def geometry_parts(geometry: dict | None) -> tuple[np.ndarray | None, np.ndarray]:
+    """(the walls' boxes as x0, x1, y0, y1 rows or None, the start and any goal as rows)."""
+    geometry = geometry or {}
+    walls = np.asarray(geometry["boxes"], dtype=float).reshape(-1, 4) if "boxes" in geometry else None
+    marks = [np.asarray(geometry.get("start", (0.0, 0.0)), dtype=float)]
+    if "goal" in geometry:
+        marks.append(np.asarray(geometry["goal"], dtype=float))
+    return walls, np.stack(marks)
+
+
+def draw_geometry(ax, geometry: dict | None) -> None:
+    """The task's walls as grey boxes under the data, its start (red +) and any goal (orange *)."""
+    from matplotlib.patches import Rectangle
+
+    walls, marks = geometry_parts(geometry)
     if walls is not None:
         for x0, x1, y0, y1 in walls:  # under the cells, so that robots pinned at a wall show
             ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.35", alpha=0.6, zorder=0.5))
-    ax.plot([start[0]], [start[1]], marker="+", color="red", markersize=10, zorder=4, label="start")
-    if goal is not None:
-        ax.plot([goal[0]], [goal[1]], marker="*", color="orange", markersize=10, zorder=4, label="goal")
-    ax.set_xlim(lo[0], hi[0])
-    ax.set_ylim(lo[1], hi[1])
+    ax.plot(*marks[0], marker="+", color="red", markersize=10, zorder=4, label="start")
+    if len(marks) > 1:
+        ax.plot(*marks[1], marker="*", color="orange", markersize=10, zorder=4, label="goal")
+
+
+def save_plane(fig, ax, path: str | Path, title: str) -> Path:
+    """A figure of the (x, y) plane, labelled and written to ``path`` in one atomic step."""
+    plt = pyplot()
     ax.set_aspect("equal")
     ax.set_xlabel("final x")
     ax.set_ylabel("final y")
@@ -70,3 +98,28 @@ def final_position_histogram(
     finally:
         plt.close(fig)
     return path
+
+
+def archive_heatmap(archive, path: str | Path, geometry: dict | None, title: str) -> Path:
+    """A MAP-Elites archive over a 2-D BC (pyribs' ``GridArchive`` or ``CVTArchive``): each filled cell
+    coloured by its elite's fitness (a CVT's as a dot at its centroid), the task's walls, start and goal,
+    over the archive's bounds."""
+    from ribs.archives import CVTArchive
+
+    data = archive.data()
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    lo, hi = archive.lower_bounds, archive.upper_bounds
+    if isinstance(archive, CVTArchive):
+        xy = archive.centroids[data["index"]]
+        shown = ax.scatter(xy[:, 0], xy[:, 1], c=data["objective"], cmap="viridis", s=12, zorder=1)
+    else:
+        values = np.full(tuple(archive.dims), np.nan)
+        values[tuple(archive.int_to_grid_index(data["index"]).T)] = data["objective"]
+        x, y = archive.boundaries
+        shown = ax.pcolormesh(x, y, values.T, cmap="viridis", zorder=1)
+    fig.colorbar(shown, ax=ax, label="elite fitness")
+    draw_geometry(ax, geometry)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    return save_plane(fig, ax, path, f"{title}: {len(archive)} elites")

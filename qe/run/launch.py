@@ -51,6 +51,7 @@ def make_trainer(cfg: DictConfig, run_dir: str, parts: RunParts, context: DistCo
         strategy=parts.strategy,
         task=parts.task,
         selection=parts.selection,
+        qd=parts.qd,
         generations=cfg.generations,
         population_every=parts.output.population_every,
         progress=cfg.progress,

@@ -27,7 +27,7 @@ METRICS = "metrics.jsonl"
 CHECKPOINT = "checkpoint.pt"
 LOCK = "run.lock"
 GEOMETRY = "geometry.json"  # what the task draws on its plots (``Task.geometry``), as plain data
-FORMAT = 2  # of the checkpoint: a checkpoint of another format is refused, naming the one it holds
+FORMAT = 3  # of the checkpoint: a checkpoint of another format is refused, naming the one it holds
 
 
 def check_format(state: dict) -> None:

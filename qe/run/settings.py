@@ -46,10 +46,12 @@ class Outputs:
 @dataclass(frozen=True)
 class Method:
     """A method (``conf/objective/``): its ``name`` (the config's), the ``label`` figures show, the
-    ``color`` they draw it in, its ``objectives`` and its ``ranker``."""
+    ``color`` they draw it in, its ``objectives``, its ``ranker`` and, for a strategy with phases, the
+    objectives each phase ranks (``phases``, ``qe.algorithm.selection``)."""
 
     name: str
     label: str
     color: str | None
     objectives: dict
     ranker: dict
+    phases: dict | None = None

@@ -101,6 +101,7 @@ class Trainer:
         generations: int,
         population_every: int,
         progress: bool,
+        qd: Part | None = None,
         logger: Part | None = None,
         outputs: RunOutputs | None = None,
         context: DistContext | None = None,
@@ -111,6 +112,7 @@ class Trainer:
         check_loop(generations, population_every, progress)
         self.generations, self.population_every, self.progress = generations, population_every, progress
         self.strategy, self.task, self.selection = strategy, task, selection
+        self.qd = qd or Part()
         self.logger = logger or Part()
         self.outputs, self.context = outputs, context
         self.is_main = context is None or context.is_main
@@ -126,8 +128,9 @@ class Trainer:
     @property
     def parts(self) -> list[Part]:
         """The parts that update, in the order they do: the selection's, the task's (its observation
-        statistics), then the strategy's (which may measure a centre with those statistics)."""
-        return [self.selection, self.task, self.strategy]
+        statistics), the strategy's (which may measure a centre with those statistics), then the QD
+        measures' (every measured centre in their archive by then)."""
+        return [self.selection, self.task, self.strategy, self.qd]
 
     def measured(self, center: Evaluation, generation: int) -> None:
         """A policy's centre episodes, just measured: every part observes them."""
@@ -156,7 +159,7 @@ class Trainer:
                 "non-finite fitness, BC or observation): the run stops here, its last checkpoint kept"
             )
         gen = Generation(g, offspring, evaluation, center)
-        gen.utilities = self.selection.utilities(evaluation)
+        gen.utilities = self.selection.utilities(evaluation, offspring.phase)
         gen.gradient = self.strategy.tell(offspring, gen.utilities)
         for part in self.parts:
             part.update(gen)
@@ -178,6 +181,7 @@ class Trainer:
             "eval_balance": round(balance, 4),
             **self.selection.metrics(),
             **self.task.metrics(),
+            **self.qd.metrics(),
         }
         gen.snapshot = g % self.population_every == 0 or self.generation == self.generations
         self.record(gen)
@@ -242,6 +246,7 @@ class Trainer:
             "strategy": self.strategy.state_dict(),
             "task": self.task.state_dict(),
             "selection": self.selection.state_dict(),
+            "qd": self.qd.state_dict(),
             "logger": self.logger.state_dict(),
             "env_steps": self.env_steps,
             "wall_s": self.wall_s,
@@ -254,6 +259,7 @@ class Trainer:
         self.strategy.load_state_dict(state["strategy"])
         self.task.load_state_dict(state["task"])
         self.selection.load_state_dict(state["selection"])
+        self.qd.load_state_dict(state["qd"])
         if self.is_main:  # the tracker records on the main rank alone
             self.logger.load_state_dict(state["logger"])
         self.generation, self.env_steps, self.wall_s = (

@@ -29,7 +29,7 @@ def measured(bc: list[list[float]], fitness: list[float]) -> Evaluation:
 
 def population(bcs: list[list[list[float]]], archive: list[list[float]], seed: int = 0) -> MetaPopulation:
     """Agents whose centres were measured at ``bcs`` (their episodes'), against ``archive``."""
-    novelty = Novelty(k=1, archive_add="center")
+    novelty = Novelty(k=1, archive_add="center", distance="plain")
     novelty.add(torch.tensor(archive))
     noise = NoiseTable(1000, seed=0)
     meta = MetaPopulation(len(bcs), novelty, 4, 0.1, True, 1, seed, noise, torch.optim.Adam,
@@ -59,7 +59,7 @@ def test_agents_start_from_their_own_theta0_and_agent_0_from_the_runs():
     def init(gen):
         return torch.randn(4, generator=gen)
 
-    novelty = Novelty(k=10, archive_add="center")
+    novelty = Novelty(k=10, archive_add="center", distance="plain")
     meta = MetaPopulation(3, novelty, 4, 0.1, True, 1, 7, NoiseTable(1000, seed=0), torch.optim.Adam, init)
     for m, agent in enumerate(meta.agents):
         assert torch.equal(agent.center, init(generator(7, m, INIT_STREAM))) and agent.measured is None

@@ -5,7 +5,7 @@ from qe.algorithm.rankers import AdaptiveWeightedRanker, NSGA2Ranker, Ranker, Sc
 from qe.evaluation.tasks import Task
 from qe.run.build import build
 from qe.run.config import group_options
-from tests.conftest import ENVS, FAST, NOVELTY_METHODS, OTHER_METHODS, run_cli
+from tests.conftest import ENVS, FAST, ME_METHODS, NOVELTY_METHODS, OTHER_METHODS, run_cli
 
 #: objective config → (ranker class, objective names in order)
 METHODS = {
@@ -19,11 +19,16 @@ METHODS = {
     "novelty_fitness_adaptive": (AdaptiveWeightedRanker, ["fitness", "novelty"]),
     "quality_novelty": (NSGA2Ranker, ["fitness", "novelty"]),
     "quality_evolvability_novelty": (NSGA2Ranker, ["fitness", "evolvability", "novelty"]),
+    "me_es_explore": (ScalarRanker, ["novelty"]),
+    "me_es_exploit": (ScalarRanker, ["fitness", "novelty"]),
+    "me_es_explore_exploit": (ScalarRanker, ["fitness", "novelty"]),
+    "me_qe_es": (NSGA2Ranker, ["fitness", "evolvability", "novelty"]),
+    "me_qe_es_explore_exploit": (NSGA2Ranker, ["fitness", "evolvability", "novelty"]),
 }
 
 
 def test_every_objective_config_is_listed():
-    assert set(group_options("objective")) == set(METHODS) == {*OTHER_METHODS, *NOVELTY_METHODS}
+    assert set(group_options("objective")) == set(METHODS) == {*OTHER_METHODS, *NOVELTY_METHODS, *ME_METHODS}
 
 
 # every objective on one env and every env with one objective: each part is built at least once

@@ -31,7 +31,7 @@ def direct_trainer(strategy_cls=OpenES, generations=4, **strategy_kwargs) -> Tra
     task = FunctionTask("envs.functions:sphere", dim=6, init_std=1.0)
     objectives = {"fitness": Fitness()}
     kwargs = (
-        {"novelty": objectives.setdefault("novelty", Novelty(k=3, archive_add="center"))}
+        {"novelty": objectives.setdefault("novelty", Novelty(k=3, archive_add="center", distance="plain"))}
         if strategy_kwargs
         else {}
     )

@@ -2,3 +2,4 @@
 _target_: objectives.Novelty
 k: 10                     # nearest archive entries averaged
 archive_add: center       # each new policy's BC joins the archive when first measured (Conti et al.)
+distance: plain           # plain: mean distance (Conti et al., QDax) | squared: mean squared distance (ME-ES's code)

@@ -104,8 +104,11 @@ class WandbLogger(Logger):
         )
 
     def update(self, gen: Generation) -> None:
-        """The generation's row; at a population snapshot, the histogram of its final positions."""
+        """The generation's row, the images its parts drew (an archive's heatmap) and, at a population
+        snapshot, the histogram of its final positions."""
         self.run.log(flatten(gen.row), step=gen.index)
+        for key, path in gen.images.items():
+            self._image(key, path, gen.index)
         bc = gen.evaluation.bc.numpy()
         if gen.snapshot and bc.ndim == 2 and bc.shape[1] == 2:
             path = self.dir / "histograms" / f"gen_{gen.index:05d}.png"

@@ -1,0 +1,133 @@
+"""The MAP-Elites archive of a run: pyribs' ``GridArchive`` or ``CVTArchive``, made from the task's config.
+
+An elite is a policy θ (``solution``), its centre episodes' mean return (``objective``) and mean BC
+(``measures``). pyribs inserts with MAP-Elites' strict rule: an empty cell is always filled, an occupied
+one replaced only by a strictly greater objective; a BC outside the bounds lands in the edge cell (grid)
+or the nearest centroid (CVT). Its statistics are the run's QD measures: coverage, QD score Σ (f − offset)
+and the best objective. The env configs set each task's grid (``archive:`` in ``conf/env/``, as ME-ES's
+code sets it: 91 × 91 cells over [−50, 50]² for the deceptive Humanoid, 10 × 10 over [−40, 40]² for the
+Ant maze); ``grid`` and ``cvt`` check the values before pyribs allocates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from ribs.archives import ArchiveBase, CVTArchive, GridArchive
+from torch import Tensor
+
+from qe import checks
+
+
+def check_ranges(ranges: Sequence[Sequence[float]]) -> list[tuple[float, float]]:
+    """[(low, high), ...], each finite with low < high."""
+    try:
+        pairs = [(float(low), float(high)) for low, high in ranges]
+    except (TypeError, ValueError):
+        raise checks.refuse(
+            "archive.ranges", ranges, "a list of [low, high] pairs, one per BC dimension"
+        ) from None
+    if not pairs or any(not (np.isfinite(lo) and np.isfinite(hi) and lo < hi) for lo, hi in pairs):
+        raise checks.refuse(
+            "archive.ranges", [list(p) for p in pairs], "finite [low, high] pairs with low < high"
+        )
+    return pairs
+
+
+def grid(
+    solution_dim: int, dims: Sequence[int], ranges: Sequence[Sequence[float]], qd_score_offset: float
+) -> GridArchive:
+    """A grid of ``dims`` cells (one count per BC dimension) over ``ranges``."""
+    if isinstance(dims, (str, bytes)) or not all(checks.is_integer(d) and d >= 1 for d in dims) or not dims:
+        raise checks.refuse("archive.dims", dims, "a list of cell counts >= 1, one per BC dimension")
+    pairs = check_ranges(ranges)
+    if len(pairs) != len(dims):
+        raise ValueError(
+            f"archive.dims={list(dims)} and archive.ranges={pairs} must have one entry per BC dimension each"
+        )
+    offset = checks.real("archive.qd_score_offset", qd_score_offset)
+    return GridArchive(
+        solution_dim=solution_dim,
+        dims=list(dims),
+        ranges=pairs,
+        qd_score_offset=offset,
+        solution_dtype=np.float32,
+        objective_dtype=np.float64,
+        measures_dtype=np.float64,
+    )
+
+
+def cvt(
+    solution_dim: int,
+    cells: int,
+    ranges: Sequence[Sequence[float]],
+    qd_score_offset: float,
+    samples: int,
+    seed: int,
+) -> CVTArchive:
+    """A centroidal Voronoi tessellation of ``ranges`` into ``cells`` cells (k-means over ``samples``
+    uniform points drawn with ``seed``)."""
+    checks.integer("archive.cells", cells, low=1)
+    checks.integer("archive.samples", samples, low=cells)
+    pairs = check_ranges(ranges)
+    offset = checks.real("archive.qd_score_offset", qd_score_offset)
+    return CVTArchive(
+        solution_dim=solution_dim,
+        centroids=cells,
+        ranges=pairs,
+        qd_score_offset=offset,
+        samples=samples,
+        seed=checks.integer("archive.seed", seed),
+        solution_dtype=np.float32,
+        objective_dtype=np.float64,
+        measures_dtype=np.float64,
+    )
+
+
+def offer(archive: ArchiveBase, theta: Tensor, fitness: float, bc: Tensor) -> tuple[int, int]:
+    """Offer one policy to the archive: (its cell, pyribs' status: 0 not added, 1 improved, 2 new)."""
+    measures = bc.detach().double().numpy().reshape(1, -1)
+    info = archive.add(theta.detach().float().numpy().reshape(1, -1), np.array([fitness]), measures)
+    return cell_of(archive, bc), int(info["status"][0])
+
+
+def cell_of(archive: ArchiveBase, bc: Tensor) -> int:
+    """The cell a BC lands in."""
+    return int(archive.index_of(bc.detach().double().numpy().reshape(1, -1))[0])
+
+
+def elites(archive: ArchiveBase, fields: tuple[str, ...] = ("objective", "measures")) -> dict[int, dict]:
+    """Every elite by its cell: the ``fields`` asked for (``solution`` θ, ``objective`` f, ``measures``
+    BC; θ only when asked, as it is the large one)."""
+    data = archive.data(["index", *fields])
+    return {int(cell): {key: data[key][i] for key in fields} for i, cell in enumerate(data["index"])}
+
+
+def elite_at(archive: ArchiveBase, bc: Tensor) -> dict | None:
+    """The elite of the cell a BC lands in (``solution``, ``objective``, ``measures``), None if empty."""
+    occupied, data = archive.retrieve_single(bc.detach().double().numpy())
+    return {key: data[key] for key in ("solution", "objective", "measures")} if occupied else None
+
+
+def state(archive: ArchiveBase) -> dict[str, Tensor]:
+    """Every elite, in cell order: what restores the archive (``restore``)."""
+    data = archive.data()
+    order = np.argsort(data["index"], kind="stable")
+    return {
+        key: torch.from_numpy(np.ascontiguousarray(data[key][order]))
+        for key in ("index", "solution", "objective", "measures")
+    }
+
+
+def restore(archive: ArchiveBase, saved: dict[str, Tensor]) -> None:
+    """The archive ``state`` saved, into an archive of the same cells: emptied, then each elite added."""
+    archive.clear()
+    if not len(saved["index"]):
+        return
+    archive.add(saved["solution"].numpy(), saved["objective"].numpy(), saved["measures"].numpy())
+    if not np.array_equal(np.sort(archive.data()["index"]), saved["index"].numpy()):
+        raise ValueError(
+            "the saved elites do not land in the cells they were saved from: another archive's state"
+        )

@@ -1,0 +1,288 @@
+"""ME-ES (Colas et al. 2020, "Scaling MAP-Elites to Deep Neuroevolution"): a MAP-Elites archive whose
+mutation is ``steps_per_parent`` ES generations from an elite.
+
+Every ``steps_per_parent`` generations the strategy enters its next phase (``phases``, in turn; ME-ES's
+code starts with exploit) and chooses a parent cell by that phase's rule, then runs ES generations from the
+cell's elite θ with a fresh optimizer, the offspring ranked on the phase's objectives (the method's
+``phases``: novelty to explore, return to exploit; QE-ES's fitness and evolvability for ME-QE-ES). After
+each step only the new centre is measured (``center_episodes`` episodes): its mean BC joins the novelty
+archive (the method's ``Novelty``, ``archive_add: center``) and it is offered to the archive, which keeps
+it if its cell is empty or its mean return strictly beats the elite's. The next step goes on from the new
+centre whether it entered or not.
+
+Parent rules (``parent_rule``), on the filled cells in the order they were discovered:
+
+- ``code`` (ME-ES's code). Explore: the novelty n_c of each elite's BC against the novelty archive, all
+  but the 5 most novel set to 0, p_c = 0.1/N + 0.9 n_c/Σn. Exploit: with probability 0.5, or while fewer
+  than 5 cells are filled, the cell with the best training return b_c; otherwise one of the 2 best of the
+  last 5 discovered cells, with probability ∝ b_c (b shifted so its least is 1). b_c is the best offspring
+  return of the ES step that created the cell's elite, or of the last step taken from that elite.
+- ``qdax`` (QDax's ``MEESEmitter``): explore uniform among the 5 most novel elites; exploit uniform among
+  the 2 best elites by return, or, with probability 0.5, the 2 best of the 5 last inserted.
+
+``gradient_scale``: ``code`` ascends Σ u_i s_i ε_i / P (ME-ES's code does not divide by σ), ``sigma`` the
+textbook Σ u_i s_i ε_i / (P σ) (QDax's). The archive, the evaluations of its elites, the discovery order,
+b, and the chain's centre, optimizer and phase are this strategy's state; the novelty archive is the
+novelty objective's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import torch
+from ribs.archives import ArchiveBase
+from torch import Tensor
+
+from objectives import Novelty
+from qe import checks
+from qe.evaluation.records import Evaluation, valid_mask
+from qe.parts import Generation, Run, RunEnd
+from qe.seeding import AGENT_STREAM, generator
+
+from . import archive as archives
+from .es import InitParams, MakeOptimizer, Offspring, ascend, check_sampling, gradient, initial_center, sample
+from .noise import NoiseTable
+from .strategy import Strategy
+
+PHASES = ("explore", "exploit")
+PARENT_RULES = ("code", "qdax")
+GRADIENT_SCALES = ("code", "sigma")
+TOP_NOVEL = 5  # explore: the most novel elites that share the biased probability
+RECENT, RECENT_BEST = 5, 2  # exploit: the 2 best of the last 5 discovered cells
+EXPLORE_UNIFORM = 0.1  # explore: the share of the probability spread over every elite
+
+
+def explore_probabilities(novelty: Tensor, rule: str) -> Tensor:
+    """p over the filled cells (in discovery order) for an explore phase, from the elites' novelty."""
+    n = novelty.numel()
+    top = torch.zeros(n, dtype=torch.bool)
+    top[torch.argsort(novelty, descending=True, stable=True)[:TOP_NOVEL]] = True
+    if rule == "qdax":
+        return top.double() / top.sum()
+    scores = torch.where(top, novelty.double(), torch.zeros((), dtype=torch.float64))
+    if not bool(scores.sum() > 0):  # no novelty to bias by (ME-ES's code falls back to uniform)
+        return torch.full((n,), 1.0 / n, dtype=torch.float64)
+    return EXPLORE_UNIFORM / n + (1 - EXPLORE_UNIFORM) * scores / scores.sum()
+
+
+def exploit_probabilities(best_train: Tensor, fitness: Tensor, rule: str, coin: float) -> Tensor:
+    """p over the filled cells (in discovery order) for an exploit phase; ``coin`` ~ U(0, 1) picks
+    between the best cell and the recent cells (< 0.5: the best)."""
+    n = best_train.numel()
+    p = torch.zeros(n, dtype=torch.float64)
+    recent = (
+        torch.arange(max(n // 2, n - RECENT), n) if rule == "code" else torch.arange(max(0, n - RECENT), n)
+    )
+    if rule == "qdax":
+        chosen = recent if coin >= 0.5 else torch.arange(n)
+        best = chosen[torch.argsort(fitness[chosen].double(), descending=True, stable=True)[:RECENT_BEST]]
+        p[best] = 1.0 / len(best)
+        return p
+    shifted = best_train.double() + (1 - best_train.double().min())
+    if coin < 0.5 or n < RECENT:
+        p[int(torch.argmax(shifted))] = 1.0
+        return p
+    best = recent[torch.argsort(shifted[recent], descending=True, stable=True)[:RECENT_BEST]]
+    p[best] = shifted[best] / shifted[best].sum()
+    return p
+
+
+def mean_outcome(ev: Evaluation) -> tuple[float, Tensor] | None:
+    """(mean return, mean BC) over a measurement's valid episodes, or None if none is valid."""
+    valid = valid_mask(ev)
+    if not bool(valid.any()):
+        return None
+    return float(ev.fitness[valid].double().mean()), ev.bc[valid].double().mean(dim=0)
+
+
+class MapElitesES(Strategy):
+    """ME-ES behind ``ask``/``tell`` (module docstring). ``archive`` makes the MAP-Elites archive for a
+    policy of ``solution_dim`` parameters (``qe.algorithm.archive``); θ_0 is the run's."""
+
+    objective_arguments = ("novelty",)
+
+    def __init__(
+        self,
+        archive: Callable[..., ArchiveBase],
+        novelty: Novelty,
+        phases: Sequence[str],
+        steps_per_parent: int,
+        parent_rule: str,
+        gradient_scale: str,
+        population: int,
+        sigma: float,
+        mirrored: bool,
+        center_episodes: int,
+        seed: int,
+        noise: NoiseTable,
+        optimizer: MakeOptimizer,
+        init_params: InitParams,
+    ) -> None:
+        check_sampling(population, sigma, mirrored, center_episodes, seed)
+        phases = list(phases) if not isinstance(phases, str) else [phases]
+        if not phases or any(p not in PHASES for p in phases):
+            raise checks.refuse("strategy.phases", phases, f"a non-empty list of {list(PHASES)}, in turn")
+        self.phases = tuple(phases)
+        self.steps_per_parent = checks.integer("steps_per_parent", steps_per_parent, low=1)
+        self.parent_rule = checks.choice("parent_rule", parent_rule, PARENT_RULES)
+        self.gradient_scale = checks.choice("gradient_scale", gradient_scale, GRADIENT_SCALES)
+        if not isinstance(novelty, Novelty):
+            raise ValueError(
+                f"novelty={type(novelty).__name__} is not allowed; it must name a Novelty objective of the "
+                "method, the archive of every measured centre's BC"
+            )
+        self.novelty = novelty
+        self.population, self.sigma, self.mirrored = population, float(sigma), mirrored
+        self.center_episodes, self.seed, self.noise = center_episodes, seed, noise
+        self.make_optimizer = optimizer
+        self._center = initial_center(init_params, seed, 0)
+        self.archive = archive(solution_dim=self._center.numel())
+        self.optimizer = optimizer([self._center])
+        self.evaluations: dict[int, Evaluation] = {}  # each cell's elite's centre episodes
+        self.discovered: list[int] = []  # the filled cells, in the order they were first filled
+        self.best_train: dict[int, float] = {}  # b_c: the best offspring return of a step of c's elite
+        self.measured: Evaluation | None = None  # the chain's current centre's episodes
+        self.previous: tuple[int, Tensor] | None = None  # (cell, mean BC) of the current centre
+        self.phase, self.parent, self.status = self.phases[0], -1, 0
+        self._measure = None
+
+    def start(self, run: Run) -> None:
+        self._measure = run.measure
+
+    def finish(self, end: RunEnd) -> None:
+        self._measure = None  # what ``start`` gave, released with the run
+
+    def measure(self, center: Tensor, generation: int, tag: str) -> Evaluation:
+        if self._measure is None:
+            raise RuntimeError("MapElitesES measures its centres by run.measure: call start(run) first")
+        return self._measure(center, self.seed, generation, self.center_episodes, tag)
+
+    # The archive.
+
+    def offer(self, theta: Tensor, measured: Evaluation, best_train: float | None, generation: int) -> int:
+        """Offer a measured centre to the archive (pyribs' status: 0 kept out, 1 replaced, 2 new cell);
+        b of the cell it enters becomes ``best_train`` (its own mean return for the first policy)."""
+        outcome = mean_outcome(measured)
+        if outcome is None:
+            return 0
+        fitness, bc = outcome
+        cell, status = archives.offer(self.archive, theta, fitness, bc)
+        if status:
+            self.evaluations[cell] = measured
+            self.best_train[cell] = fitness if best_train is None else best_train
+            if status == 2:
+                self.discovered.append(cell)
+        return status
+
+    def probabilities(self, phase: str, coin: float) -> Tensor:
+        """p over ``self.discovered`` for ``phase``'s parent rule."""
+        elites = archives.elites(self.archive)
+        if phase == "explore":
+            bcs = torch.from_numpy(np.stack([elites[c]["measures"] for c in self.discovered]))
+            return explore_probabilities(self.novelty.novelty(bcs, members=True), self.parent_rule)
+        best = torch.tensor([self.best_train[c] for c in self.discovered], dtype=torch.float64)
+        fitness = torch.tensor([float(elites[c]["objective"]) for c in self.discovered], dtype=torch.float64)
+        return exploit_probabilities(best, fitness, self.parent_rule, coin)
+
+    def choose(self, generation: int) -> None:
+        """The next phase and its parent cell; the chain restarts from the cell's elite, fresh optimizer."""
+        turn = generation // self.steps_per_parent
+        self.phase = self.phases[turn % len(self.phases)]
+        draw = generator(self.seed, generation, AGENT_STREAM)
+        coin = float(torch.rand((), generator=draw, dtype=torch.float64))
+        p = self.probabilities(self.phase, coin)
+        self.parent = self.discovered[int(torch.multinomial(p, 1, generator=draw))]
+        bc = mean_outcome(self.evaluations[self.parent])[1]  # the elite's BC, as entered
+        elite = archives.elite_at(self.archive, bc)
+        self._center.data.copy_(torch.from_numpy(elite["solution"]))
+        self.optimizer = self.make_optimizer([self._center])
+        self.measured = self.evaluations[self.parent]
+        self.previous = (self.parent, torch.from_numpy(elite["measures"]).double())
+
+    # ask / tell / update.
+
+    def ask(self, generation: int) -> Offspring:
+        if not self.discovered:  # the first policy, measured and entered
+            self.measured = self.measure(self._center, generation, "init")
+            if not self.offer(self._center, self.measured, None, generation):
+                raise ValueError("the initial policy's centre episodes are all invalid: no archive to start")
+        if generation % self.steps_per_parent == 0 or self.previous is None:
+            self.choose(generation)
+        offspring = sample(
+            self._center, self.noise, self.population, self.sigma, self.mirrored, self.seed, generation, 0
+        )
+        offspring.center_evaluation, offspring.parent, offspring.phase = (
+            self.measured,
+            self.parent,
+            self.phase,
+        )
+        return offspring
+
+    def tell(self, offspring: Offspring, utilities: Tensor) -> Tensor:
+        grad = gradient(offspring, utilities)
+        if self.gradient_scale == "code":
+            grad = grad * offspring.sigma
+        ascend(self.optimizer, self._center, grad)
+        return grad
+
+    def update(self, gen: Generation) -> None:
+        """The new centre measured (generation g + 1's seeds), b of the centre the step came from, and
+        the offer."""
+        fitness = gen.evaluation.fitness[valid_mask(gen.evaluation)]
+        step_best = float(fitness.double().max())
+        self.measured = self.measure(self._center, gen.index + 1, f"g{gen.index + 1}")
+        cell, bc = self.previous
+        elite = archives.elite_at(self.archive, bc)
+        if elite is not None and torch.equal(torch.from_numpy(elite["measures"]).double(), bc):
+            self.best_train[cell] = step_best  # the step went from the cell's elite: its b is this step's
+        self.status = self.offer(self._center, self.measured, step_best, gen.index + 1)
+        outcome = mean_outcome(self.measured)
+        self.previous = None if outcome is None else (archives.cell_of(self.archive, outcome[1]), outcome[1])
+
+    def metrics(self) -> dict[str, float]:
+        """The phase (explore 1, exploit 0), the parent cell and the last offer's status (the archive's
+        coverage and QD score are every run's, ``qe.run.qd``)."""
+        return {
+            "explore": float(self.phase == "explore"),
+            "parent_cell": self.parent,
+            "archive_status": self.status,
+            "center_norm": float(self._center.norm()),
+        }
+
+    @property
+    def center(self) -> Tensor:
+        """The best elite's θ (the current centre before any elite)."""
+        if not self.discovered:
+            return self._center
+        return torch.from_numpy(self.archive.best_elite["solution"]).clone()
+
+    def state_dict(self) -> dict:
+        return {
+            "archive": archives.state(self.archive),
+            "evaluations": {c: ev.outcomes() for c, ev in self.evaluations.items()},
+            "discovered": list(self.discovered),
+            "best_train": dict(self.best_train),
+            "center": self._center.detach().clone(),
+            "optimizer": self.optimizer.state_dict(),
+            "measured": None if self.measured is None else self.measured.outcomes(),
+            "previous": None if self.previous is None else (self.previous[0], self.previous[1].clone()),
+            "phase": self.phase,
+            "parent": self.parent,
+            "status": self.status,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        archives.restore(self.archive, state["archive"])
+        self.evaluations = {int(c): Evaluation.from_outcomes(s) for c, s in state["evaluations"].items()}
+        self.discovered = [int(c) for c in state["discovered"]]
+        self.best_train = {int(c): float(b) for c, b in state["best_train"].items()}
+        self._center.data.copy_(state["center"])
+        self.optimizer = self.make_optimizer([self._center])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.measured = None if state["measured"] is None else Evaluation.from_outcomes(state["measured"])
+        self.previous = (
+            None if state["previous"] is None else (int(state["previous"][0]), state["previous"][1])
+        )
+        self.phase, self.parent, self.status = state["phase"], int(state["parent"]), int(state["status"])

@@ -1,0 +1,76 @@
+"""Every run's Quality-Diversity measures: the archive of every centre it measured.
+
+Each policy a run measures (ES's θ_t each generation, each agent of a meta-population, each new centre of
+ME-ES) is offered, as (its episodes' mean BC, their mean return), to an archive over the task's grid
+(``env.archive``) with MAP-Elites' rule, so that ES, QE-ES, the novelty methods and ME-ES are measured
+alike: coverage (the share of cells filled), QD score (Σ over elites of fitness − offset, pyribs'),
+the best fitness and the number of elites, per generation in the metrics and W&B, and the archive's
+heatmap every ``heatmap_every`` generations (``archive/gen_NNNNN.png``, and W&B). For ME-ES it holds the
+same cells and returns as the strategy's own archive, which also keeps each elite's θ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from ribs.archives import ArchiveBase
+
+from qe import checks
+from qe.algorithm import archive as archives
+from qe.evaluation.records import Evaluation, valid_mask
+from qe.parts import Generation, Part, Run, RunEnd
+
+from .figures import archive_heatmap
+
+
+class QDMeasures(Part):
+    """The archive of a run's measured centres (``archive`` makes it for a given ``solution_dim``; no θ
+    is kept here, only each elite's mean BC and return) and its heatmaps."""
+
+    def __init__(self, archive: Callable[..., ArchiveBase], heatmap_every: int) -> None:
+        self.heatmap_every = checks.integer("qd.heatmap_every", heatmap_every, low=0)
+        self.archive = archive(solution_dim=0)
+        self._dir: Path | None = None
+        self._geometry: dict | None = None
+
+    def start(self, run: Run) -> None:
+        self._dir = run.dir if run.is_main else None
+        self._geometry = run.geometry
+
+    def observe(self, center: Evaluation, generation: int) -> None:
+        valid = valid_mask(center)
+        if bool(valid.any()):
+            fitness = float(center.fitness[valid].double().mean())
+            archives.offer(self.archive, torch.zeros(0), fitness, center.bc[valid].double().mean(dim=0))
+
+    def update(self, gen: Generation) -> None:
+        if self._dir is not None and self.heatmap_every and gen.index % self.heatmap_every == 0:
+            gen.images["archive"] = self.heatmap(gen.index)
+
+    def finish(self, end: RunEnd) -> None:
+        """A finished run's last heatmap (where ``update`` did not draw it)."""
+        every, last = self.heatmap_every, end.generation
+        if self._dir is not None and every and end.exit_code == 0 and last >= 0 and last % every:
+            end.images["archive"] = self.heatmap(last)
+
+    def heatmap(self, generation: int) -> Path:
+        path = self._dir / "archive" / f"gen_{generation:05d}.png"
+        title = f"measured centres' archive after generation {generation}"
+        return archive_heatmap(self.archive, path, self._geometry, title)
+
+    def metrics(self) -> dict[str, float]:
+        stats = self.archive.stats
+        return {
+            "archive_size": int(stats.num_elites),
+            "coverage": float(stats.coverage),
+            "qd_score": float(stats.qd_score),
+            "best_fitness": float(stats.obj_max) if stats.num_elites else float("nan"),
+        }
+
+    def state_dict(self) -> dict:
+        return {"archive": archives.state(self.archive)}
+
+    def load_state_dict(self, state: dict) -> None:
+        archives.restore(self.archive, state["archive"])

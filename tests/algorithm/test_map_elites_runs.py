@@ -1,0 +1,154 @@
+"""ME-ES and ME-QE-ES in real runs on the point robot: every method trains and reports the archive's QD
+measures, the phases alternate with a fresh optimizer per parent, a stopped and resumed run equals an
+uninterrupted one bit for bit with 1 and 2 workers, the measures and heatmaps reach W&B, and bad archive
+settings are one line before any work."""
+
+import json
+
+import pytest
+import torch
+
+from qe.algorithm import archive as archives
+from qe.run.launch import train
+from qe.run.trainer import TIMING_KEYS
+from tests.conftest import FAST, ME_METHODS, POINT_FAST, run_cli
+from tests.run.loggers import wandb_records
+
+QD_KEYS = ("archive_size", "coverage", "qd_score", "best_fitness", "explore", "parent_cell", "archive_status")
+
+
+def rows_of(trainer):
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in trainer.outputs.read_metrics()]
+
+
+@pytest.mark.parametrize("objective", ME_METHODS)
+def test_each_me_method_trains_and_reports_its_archive(compose_cfg, tmp_path, objective):
+    cfg = compose_cfg(f"objective={objective}", *POINT_FAST, "generations=4", "strategy.steps_per_parent=2")
+    trainer = train(cfg, str(tmp_path))
+    rows = trainer.outputs.read_metrics()
+    assert all(key in row for row in rows for key in QD_KEYS)
+    # θ_0's measurement, then each generation's new centre: one novelty archive entry each
+    assert [r["novelty_archive_size"] for r in rows] == [2.0, 3.0, 4.0, 5.0]
+    me = trainer.strategy
+    assert rows[-1]["archive_size"] == len(me.discovered) == len(archives.elites(me.archive)) >= 1
+    assert rows[-1]["coverage"] == pytest.approx(len(me.discovered) / 91**2)
+    elites = archives.elites(me.archive)
+    assert rows[-1]["best_fitness"] == max(float(e["objective"]) for e in elites.values())
+    assert rows[-1]["qd_score"] == pytest.approx(sum(float(e["objective"]) + 50 for e in elites.values()))
+    explore = [r["explore"] for r in rows]
+    phases = list(cfg.objective.phases)
+    assert explore == [float(phases[(g // 2) % len(phases)] == "explore") for g in range(4)]
+    assert torch.equal(trainer.state_dict()["center"], torch.from_numpy(me.archive.best_elite["solution"]))
+    # the run's QD measures (every measured centre's archive) hold the strategy's cells and returns
+    assert same_cells(trainer.qd.archive, me.archive)
+
+
+def same_cells(ours, theirs) -> bool:
+    a, b = archives.elites(ours), archives.elites(theirs)
+    return a.keys() == b.keys() and all(
+        a[c]["objective"] == b[c]["objective"] and (a[c]["measures"] == b[c]["measures"]).all() for c in a
+    )
+
+
+@pytest.mark.parametrize("objective", ["es", "quality_evolvability", "novelty"])
+def test_every_run_reports_the_archive_of_its_measured_centres(compose_cfg, tmp_path, objective):
+    cfg = compose_cfg(f"objective={objective}", *POINT_FAST, "qd.heatmap_every=2", "output.histogram=false")
+    trainer = train(cfg, str(tmp_path))
+    rows = trainer.outputs.read_metrics()
+    elites = archives.elites(trainer.qd.archive)
+    assert rows[-1]["archive_size"] == len(elites) >= 1
+    assert rows[-1]["best_fitness"] == max(float(e["objective"]) for e in elites.values())
+    assert rows[-1]["qd_score"] == pytest.approx(sum(float(e["objective"]) + 50 for e in elites.values()))
+    assert all(rows[i]["archive_size"] <= rows[i + 1]["archive_size"] for i in range(len(rows) - 1))
+    assert max(r["center_fitness"] for r in rows) <= rows[-1]["best_fitness"] + 1e-9
+    assert sorted(p.name for p in (tmp_path / "archive").iterdir()) == ["gen_00000.png", "gen_00002.png"]
+
+
+def test_a_parent_chain_starts_from_its_elite_with_a_fresh_optimizer(compose_cfg, tmp_path):
+    cfg = compose_cfg(
+        "objective=me_es_explore_exploit", *POINT_FAST, "generations=3", "strategy.steps_per_parent=3"
+    )
+    trainer = train(cfg, str(tmp_path / "a"))
+    (state,) = trainer.strategy.optimizer.state_dict()["state"].values()
+    assert float(state["step"]) == 3  # one chain of 3 steps
+    cfg = compose_cfg(
+        "objective=me_es_explore_exploit", *POINT_FAST, "generations=4", "strategy.steps_per_parent=3"
+    )
+    trainer = train(cfg, str(tmp_path / "b"))
+    (state,) = trainer.strategy.optimizer.state_dict()["state"].values()
+    assert float(state["step"]) == 1  # the second parent's first step: Adam started afresh
+    row = trainer.outputs.read_metrics()[-1]
+    parent = archives.elites(trainer.strategy.archive)[row["parent_cell"]]
+    assert row["explore"] == 1.0 and parent is not None
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_me_es_resumed_equals_an_uninterrupted_run(compose_cfg, tmp_path, workers):
+    args = ("objective=me_es_explore_exploit", *POINT_FAST, f"workers={workers}",
+            "strategy.steps_per_parent=3", "output.histogram=false", "qd.heatmap_every=2")  # fmt: skip
+    full = train(compose_cfg(*args, "generations=7"), str(tmp_path / "full"))
+    train(compose_cfg(*args, "generations=4"), str(tmp_path / "cut"))  # stopped inside a parent's chain
+    resumed = train(compose_cfg(*args, "generations=7"), str(tmp_path / "cut"))
+    assert rows_of(resumed) == rows_of(full)
+    assert len({r["parent_cell"] for r in rows_of(full)} | {r["archive_size"] for r in rows_of(full)}) > 2
+    ours, theirs = resumed.strategy.state_dict(), full.strategy.state_dict()
+    for key, value in ours["archive"].items():
+        assert torch.equal(value, theirs["archive"][key]), key
+    assert ours["discovered"] == theirs["discovered"] and ours["best_train"] == theirs["best_train"]
+    assert torch.equal(ours["center"], theirs["center"])
+    assert torch.equal(
+        resumed.selection.objectives["novelty"].archive, full.selection.objectives["novelty"].archive
+    )
+    assert sorted(p.name for p in (tmp_path / "cut" / "archive").iterdir()) == [
+        "gen_00000.png",
+        "gen_00002.png",
+        "gen_00003.png",
+        "gen_00004.png",
+        "gen_00006.png",
+    ]  # every 2 generations and each run's last (fmt: skip)
+
+
+def test_qd_measures_and_heatmaps_reach_wandb(tmp_path):
+    run = [o for o in POINT_FAST if o != "logger=local"]
+    out = run_cli(*run, "generations=4", "objective=me_es_explore_exploit", "qd.heatmap_every=2",
+                  "logger=wandb", "logger.mode=offline", f"hydra.run.dir={tmp_path}")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    (log,) = sorted(tmp_path.glob("wandb/offline-run-*/run-*.wandb"))
+    history = wandb_records.history(log)
+    logged = [h for h in history if "fitness_mean" in h]
+    rows = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    for key in ("coverage", "qd_score", "best_fitness", "archive_size"):
+        assert [h[key] for h in logged] == [r[key] for r in rows]
+    images = [h for h in history if h.get("archive/_type") == "image-file"]
+    assert [h["_step"] for h in images] == [0, 2, 3]  # every 2 generations, then the last at the end
+    for h in images:
+        assert (log.parent / "files" / h["archive/path"]).stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("env.archive.dims=[91,0]", "error: env.archive.dims=[91, 0] is not allowed"),
+        (
+            "env.archive.ranges=[[50,-50],[-50,50]]",
+            "error: env.archive.ranges=[[50.0, -50.0], [-50.0, 50.0]] is not allowed",
+        ),
+        (
+            "env=function",
+            "error: strategy needs env.archive, which this config does not have (env=function has none)",
+        ),
+        (
+            "strategy=es",
+            "error: strategy.phases=[] is not allowed with objective.phases ['exploit', 'explore']",
+        ),
+    ],
+)
+def test_bad_archive_settings_are_one_line_before_any_work(tmp_path, override, message):
+    fast = FAST if override == "env=function" else POINT_FAST  # (the function task has no slots to set)
+    out = run_cli(*fast, "objective=me_es_explore_exploit", override, f"hydra.run.dir={tmp_path / 'run'}")
+    assert out.returncode == 2 and out.stderr.startswith(message), out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    assert (
+        not (tmp_path / "run" / "metrics.jsonl").exists()
+        and not (tmp_path / "run" / "checkpoint.pt").exists()
+    )
