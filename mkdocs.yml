@@ -18,6 +18,7 @@ nav:
       - A stateful objective: how-to/stateful-objective.md
       - A ranker: how-to/ranker.md
       - A strategy: how-to/strategy.md
+      - ME-ES and QD measures: how-to/map-elites.md
       - A task: how-to/task.md
       - Sweeps and W&B: how-to/sweeps.md
       - Several machines: how-to/machines.md
@@ -32,6 +33,7 @@ nav:
       - Novelty beside evolvability: studies/novelty.md
       - Why QE-ES falls back: studies/fall-back.md
       - The MuJoCo robots: studies/mujoco.md
+      - An archive of policies (ME-ES): studies/map-elites.md
   - Benchmarks: benchmarks.md
   - API reference:
       - Parts and the run: reference/run.md

@@ -3,7 +3,7 @@
 # stepped behind one TorchRL env, with the paper's 2 × 256 tanh policy. gymnasium.make gets env.kwargs
 # (+env.kwargs.terminate_when_unhealthy=false).
 defaults:
-  - /base/archive@archive   # the MAP-Elites grid over the BC (ME-ES)
+  - /archive@archive: grid   # the archive over the BC (conf/archive/: grid or cvt)
   - _self_
 kwargs:
   gymnasium_step: false   # true: gymnasium's own step (the same numbers as the in-place step, slower)

@@ -1,7 +1,7 @@
 # Shared by the point-robot envs (env/point.yaml and the others): a unicycle that starts at rest facing +x
 # (envs/point.py), 500 robots stepped together per worker behind one TorchRL env.
 defaults:
-  - /base/archive@archive   # the MAP-Elites grid over the BC (ME-ES)
+  - /archive@archive: grid   # the archive over the BC (conf/archive/: grid or cvt)
   - _self_
 paper_generations: 200
 task:

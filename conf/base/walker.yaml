@@ -1,7 +1,7 @@
 # Shared by the PyBullet robot envs (env/ant.yaml and the others): K copies of a gymnasium id stepped
 # behind one TorchRL env (qe.evaluation.tasks.make_gym_env), with the paper's 2 × 256 tanh policy.
 defaults:
-  - /base/archive@archive   # the MAP-Elites grid over the BC (ME-ES)
+  - /archive@archive: grid   # the archive over the BC (conf/archive/: grid or cvt)
   - _self_
 info_keys: [fitness, bc]
 task:

@@ -123,7 +123,7 @@ class MapElitesES(Strategy):
         check_sampling(population, sigma, mirrored, center_episodes, seed)
         phases = list(phases) if not isinstance(phases, str) else [phases]
         if not phases or any(p not in PHASES for p in phases):
-            raise checks.refuse("strategy.phases", phases, f"a non-empty list of {list(PHASES)}, in turn")
+            raise checks.refuse("phases", phases, f"a non-empty list of {list(PHASES)}, in turn")
         self.phases = tuple(phases)
         self.steps_per_parent = checks.integer("steps_per_parent", steps_per_parent, low=1)
         self.parent_rule = checks.choice("parent_rule", parent_rule, PARENT_RULES)

@@ -5,7 +5,9 @@ the observation clip) and builds nothing its config names (``qe.analysis.trust``
 id, which must be registered (the project's ids, or one named by ``--trust``), the policy is this
 project's MLP, and observations are normalised with the checkpoint's statistics. Frames come from
 pybullet's software renderer (no display needed), walls included. Works for the gymnasium-id envs (the
-PyBullet robots, ``env=gym``).
+PyBullet robots, ``env=gym``). A run of an archive of policies (the ME-ES methods) shows any elite:
+``--cell N`` (the archive's cell number, as ``parent_cell`` in metrics.jsonl) or ``--best`` (the elite
+of the best return, which is also the checkpoint's centre).
 """
 
 from __future__ import annotations
@@ -57,9 +59,29 @@ def env_id(cfg, trusted: tuple[str, ...] = ()) -> str:
     return str(value)
 
 
-def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int) -> tuple:
-    """The run's policy shape from the config's plain values, its centre loaded (as in training), and
-    the run's observation normaliser with the checkpoint's statistics."""
+def elite(state: dict, cell: int | None, best: bool) -> tuple[torch.Tensor, str]:
+    """(θ, what it is) of the archive's elite in ``cell`` or of its best return (``best``)."""
+    saved = state.get("strategy", {}).get("archive")
+    if saved is None:
+        raise SystemExit(
+            "error: --cell and --best need a run with an archive of policies (the ME-ES methods)"
+        )
+    index, objective = saved["index"].tolist(), saved["objective"]
+    if best:
+        row = int(torch.argmax(objective))
+    elif cell in index:
+        row = index.index(cell)
+    else:
+        raise SystemExit(
+            f"error: --cell {cell} is not allowed; the archive's {len(index)} elites are in cells "
+            f"{index[:8]}{' ...' if len(index) > 8 else ''}"
+        )
+    return saved["solution"][row], f"cell {index[row]}, return {float(objective[row]):.3f}"
+
+
+def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int, center: torch.Tensor | None = None) -> tuple:
+    """The run's policy shape from the config's plain values, its centre (or ``center``) loaded (as in
+    training), and the run's observation normaliser with the checkpoint's statistics."""
     sizes = plain(OmegaConf.select(cfg, "env.task.policy", default={})) or {}
     missing = [k for k in ("hidden", "activation") if k not in sizes]
     if missing:
@@ -69,7 +91,7 @@ def centre_policy(cfg, state: dict, obs_dim: int, act_dim: int) -> tuple:
         check_format(state)
     except ValueError as err:
         raise SystemExit(f"error: {err}") from None
-    center = state["center"]
+    center = state["center"] if center is None else center
     if center.numel() != policy.num_params:
         raise SystemExit(
             f"error: the checkpoint's centre has {center.numel()} parameters, but the config's policy "
@@ -90,12 +112,16 @@ def render_policy(
     frame_every: int = 10,
     max_steps: int = 1000,
     trusted: tuple[str, ...] = (),
+    cell: int | None = None,
+    best: bool = False,
 ) -> dict:
     ckpt_path, run_dir = locate(run)
     cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
-    env = gym.make(env_id(cfg, trusted), render_mode="rgb_array")
     state = torch.load(ckpt_path, weights_only=True)
-    policy, norm = centre_policy(cfg, state, env.observation_space.shape[0], env.action_space.shape[0])
+    theta, shown = elite(state, cell, best) if cell is not None or best else (None, "the centre")
+    env = gym.make(env_id(cfg, trusted), render_mode="rgb_array")
+    dims = env.observation_space.shape[0], env.action_space.shape[0]
+    policy, norm = centre_policy(cfg, state, *dims, theta)
     mean, std = norm.frozen()
     obs, info = env.reset(seed=seed)
     frames = [env.render()]
@@ -121,6 +147,7 @@ def render_policy(
         "steps": t + 1,
         "fitness": float(info["fitness"]),
         "frames": len(images),
+        "policy": shown,
     }
 
 
@@ -134,16 +161,28 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--trust", action="append", default=[], metavar="ID", help="a gymnasium id of yours the run may name"
     )
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--cell", type=int, help="an archive run's elite in this cell (parent_cell's numbers)")
+    which.add_argument("--best", action="store_true", help="an archive run's elite of the best return")
     args = parser.parse_args(argv)
     _, run_dir = locate(args.run)
-    out = args.out or run_dir / "policy.gif"
+    out = args.out or run_dir / ("policy.gif" if args.cell is None else f"cell_{args.cell}.gif")
     try:
-        result = render_policy(args.run, out, args.seed, args.frame_every, args.max_steps, tuple(args.trust))
+        result = render_policy(
+            args.run,
+            out,
+            args.seed,
+            args.frame_every,
+            args.max_steps,
+            tuple(args.trust),
+            args.cell,
+            args.best,
+        )
     except UntrustedConfig as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     print(
-        f"wrote {result['gif']} ({result['frames']} frames, {result['steps']} steps, "
+        f"wrote {result['gif']} ({result['policy']}: {result['frames']} frames, {result['steps']} steps, "
         f"fitness {result['fitness']:.3f}) and {result['frame']}"
     )
 

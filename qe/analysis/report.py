@@ -2,9 +2,11 @@
 
 DIR is a run directory or any folder above runs (a Hydra multirun). Writes to OUT (default DIR/report):
 per run, the 2-D histogram of the last generation's final (x, y), with what the task draws (its walls);
-per task, learning curves of the population mean fitness (mean ± std over seeds) per method and box +
-strip plots of the last generation's population mean per method; and ``summary.md``, a table per task and
-method with every per-episode outcome the runs report (``escaped``). ``--by KEY``: runs of a task that
+per task, learning curves of the population mean fitness (mean ± std over seeds) per method, box +
+strip plots of the last generation's population mean per method and, where the runs measure them, the QD
+curves of their archive of measured centres (coverage, QD score, best fitness against env steps); and
+``summary.md``, a table per task and method with every per-episode outcome the runs report (``escaped``)
+and the final QD measures. ``--by KEY``: runs of a task that
 differ in the config key ``KEY`` are reported per value, and each outcome is set against it
 (``qe.analysis.outcomes``: with ``--by env.task.make_env.trap.width``, the trap-size law). Methods are
 named and coloured as their configs say (``objective.label``, ``objective.color``).
@@ -82,6 +84,37 @@ def learning_curves(name: str, by_method: dict[str, list[Run]], color: dict, out
     return save(fig, out_dir / f"{name}_learning_curves.png")
 
 
+QD_CURVES = (
+    ("coverage", "coverage (share of cells)"),
+    ("qd_score", "QD score"),
+    ("best_fitness", "best fitness"),
+)
+
+
+def qd_curves(name: str, by_method: dict[str, list[Run]], color: dict, out_dir: Path) -> Path | None:
+    """The archive of measured centres per method (``qe.run.qd``): coverage, QD score and best fitness
+    against env steps, mean ± std over the seeds; None where no run reports them."""
+    measured = {m: rs for m, rs in by_method.items() if all("coverage" in r.final for r in rs)}
+    if not measured:
+        return None
+    fig, axes = plt.subplots(1, len(QD_CURVES), figsize=(5 * len(QD_CURVES), 4))
+    for method, runs in measured.items():
+        n = min(len(r.rows) for r in runs)
+        steps = np.mean([[row["env_steps"] for row in r.rows[:n]] for r in runs], axis=0)
+        for ax, (key, _) in zip(axes, QD_CURVES, strict=True):
+            curves = np.array([[row[key] for row in r.rows[:n]] for r in runs])
+            mean, std = curves.mean(axis=0), curves.std(axis=0)
+            ax.plot(steps, mean, color=color[method], label=f"{runs[0].label} ({len(runs)} runs)")
+            ax.fill_between(steps, mean - std, mean + std, color=color[method], alpha=0.2, linewidth=0)
+    for ax, (_, label) in zip(axes, QD_CURVES, strict=True):
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(label)
+    axes[0].set_title(f"{name}: the archive of measured centres", loc="left")
+    axes[-1].legend(fontsize=8)
+    fig.tight_layout()
+    return save(fig, out_dir / f"{name}_qd_curves.png")
+
+
 def final_box_strip(name: str, by_method: dict[str, list[Run]], color: dict, out_dir: Path) -> Path:
     """Box plot and the runs as points: the last generation's population mean fitness per method."""
     methods = list(by_method)
@@ -123,7 +156,12 @@ def summary_rows(by_method: dict[str, list[Run]]) -> list[dict]:
             "evolvability_mean": float(evolvability.mean()),
             "evolvability_std": float(evolvability.std()),
             "outcomes": {},
+            "qd": {},
         }
+        for key, _ in QD_CURVES:
+            if all(key in r.final for r in runs):
+                finals = np.array([r.final[key] for r in runs])
+                row["qd"][key] = {"mean": float(finals.mean()), "std": float(finals.std())}
         for outcome in in_order([o for r in runs for o in r.outcomes()], lambda o: o):
             if all(f"{outcome}_frac" in r.final for r in runs):
                 finals = np.array([r.final[f"{outcome}_frac"] for r in runs])
@@ -138,9 +176,11 @@ def summary_rows(by_method: dict[str, list[Run]]) -> list[dict]:
 
 def summary_table(name: str, rows: list[dict]) -> str:
     outcomes = in_order([o for r in rows for o in r["outcomes"]], lambda o: o)
+    measures = [key for key, _ in QD_CURVES if any(key in r["qd"] for r in rows)]
     head = ["method", "runs", "generations", "final fitness (mean ± std)", "final evolvability"]
     for o in outcomes:
         head += [f"final {o} share", f"runs mostly {o}", f"runs ever {o}"]
+    head += [f"final {key}" for key in measures]
     lines = [f"### {name}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         n = r["runs"]
@@ -152,6 +192,9 @@ def summary_table(name: str, rows: list[dict]) -> str:
             cells += ["—"] * 3 if got is None else [
                 f"{got['final_frac_mean']:.3f}", f"{got['runs_mostly']}/{n}", f"{got['runs_ever']}/{n}"
             ]  # fmt: skip
+        for key in measures:
+            got = r["qd"].get(key)
+            cells.append("—" if got is None else f"{got['mean']:.4g} ± {got['std']:.3g}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -191,6 +234,8 @@ def report(dirs: list[Path], out_dir: Path, by: str | None = None, trusted: tupl
         summary[name] = summary_rows(by_method)
         sections += [summary_table(name, summary[name]), f"![{name} learning curves]({curves.name})"]
         sections += [f"![{name} final fitness]({box.name})", ""]
+        qd = qd_curves(name, by_method, color, out_dir)
+        sections += [f"![{name} QD measures]({qd.name})", ""] if qd is not None else []
         sections += [f"![{p.stem}](runs/{p.name})" for p in hists] + [""]
     if by is not None:
         summary["by"] = by

@@ -73,8 +73,10 @@ def build(
     phases = OmegaConf.to_container(phases, resolve=True) if phases is not None else None
     try:
         selection = Selection(objectives, ranker, phases)
-    except ValueError as err:
-        raise ConfigError(f"objective: {err}") from err
+    except ValueError as err:  # a phase's refusal names its key (objective.phases.<phase>=...)
+        raise ConfigError(
+            f"objective.{err}" if str(err).startswith("phases.") else f"objective: {err}"
+        ) from err
     task = build_node(cfg, "env.task")
     if not isinstance(task, Task):
         raise ConfigError(f"env.task is a {type(task).__name__}, not a qe.evaluation.tasks.Task")

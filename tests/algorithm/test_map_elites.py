@@ -171,8 +171,8 @@ def test_the_gradient_scale_is_the_codes_or_the_textbooks():
 @pytest.mark.parametrize(
     "change, match",
     [
-        ({"phases": ["explore", "wander"]}, r"strategy.phases=\['explore', 'wander'\] is not allowed"),
-        ({"phases": []}, r"strategy.phases=\[\] is not allowed"),
+        ({"phases": ["explore", "wander"]}, r"phases=\['explore', 'wander'\] is not allowed"),
+        ({"phases": []}, r"phases=\[\] is not allowed"),
         ({"steps_per_parent": 0}, "steps_per_parent=0 is not allowed"),
         ({"parent_rule": "random"}, "parent_rule='random' is not allowed"),
         ({"gradient_scale": "none"}, "gradient_scale='none' is not allowed"),

@@ -152,3 +152,18 @@ def test_bad_archive_settings_are_one_line_before_any_work(tmp_path, override, m
         not (tmp_path / "run" / "metrics.jsonl").exists()
         and not (tmp_path / "run" / "checkpoint.pt").exists()
     )
+
+
+def test_a_cvt_archive_is_one_override(compose_cfg, tmp_path):
+    from ribs.archives import CVTArchive
+
+    cfg = compose_cfg("objective=me_es_explore", *POINT_FAST, "archive@env.archive=cvt",
+                      "env.archive.cells=50", "env.archive.samples=2000", "qd.heatmap_every=2",
+                      "output.histogram=false")  # fmt: skip
+    trainer = train(cfg, str(tmp_path))
+    assert isinstance(trainer.strategy.archive, CVTArchive) and isinstance(trainer.qd.archive, CVTArchive)
+    assert trainer.strategy.archive.cells == 50 and same_cells(trainer.qd.archive, trainer.strategy.archive)
+    assert trainer.outputs.read_metrics()[-1]["coverage"] == pytest.approx(
+        len(trainer.strategy.discovered) / 50
+    )
+    assert (tmp_path / "archive" / "gen_00002.png").stat().st_size > 1000

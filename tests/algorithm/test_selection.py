@@ -93,3 +93,34 @@ def test_hooks_reach_every_part_in_order_and_metrics_are_named_after_them():
     sel.update(generation(evaluation(), evaluation(p=2), 4))
     assert seen == [("observe", "a", 4), ("observe", "b", 4), ("update", "a", 4), ("update", "b", 4)]
     assert sel.metrics() == {"a_calls": 4.0, "b_calls": 4.0}
+
+
+def test_a_phase_ranks_its_own_objectives_alone():
+    ev = evaluation(p=12)
+    objectives = {"f": Fitness(), "e": VarianceEvolvability(centered_bc_ranks=False)}
+    phased = Selection(objectives, ScalarRanker(mode="centered_ranks"), {"exploit": ["f"], "explore": ["e"]})
+    alone = {
+        name: Selection({name: obj}, ScalarRanker(mode="centered_ranks")) for name, obj in objectives.items()
+    }
+    assert torch.equal(phased.utilities(ev, "exploit"), alone["f"].utilities(ev))
+    assert torch.equal(phased.utilities(ev, "explore"), alone["e"].utilities(ev))
+    assert not torch.equal(phased.utilities(ev, "exploit"), phased.utilities(ev, "explore"))
+    with pytest.raises(ValueError, match="phase 'wander' is not one the method ranks"):
+        phased.utilities(ev, "wander")
+    with pytest.raises(ValueError, match="the method ranks by phase"):
+        phased.utilities(ev)
+
+
+@pytest.mark.parametrize(
+    "phases, message",
+    [
+        ({"exploit": ["f", "x"]}, r"phases.exploit=\['f', 'x'\] is not allowed"),
+        ({"exploit": []}, r"phases.exploit=\[\] is not allowed"),
+        ({"exploit": ["f", "f"]}, r"phases.exploit=\['f', 'f'\] is not allowed"),
+        ({"exploit": ["f", "e"]}, "ScalarRanker ranks exactly 1 objective, got 2"),
+    ],
+)
+def test_bad_phases_are_refused_in_one_line(phases, message):
+    objectives = {"f": Fitness(), "e": VarianceEvolvability(centered_bc_ranks=False)}
+    with pytest.raises(ValueError, match=message):
+        Selection(objectives, ScalarRanker(mode="centered_ranks"), phases)

@@ -3,8 +3,10 @@
 import subprocess
 import sys
 
+import pytest
 from PIL import Image
 
+from qe.analysis.render import elite
 from tests.analysis.test_trust import plant
 from tests.conftest import FAST, ROOT, run_cli
 
@@ -60,3 +62,27 @@ def test_render_refuses_a_run_without_a_checkpoint(tmp_path):
         timeout=120,
     )
     assert res.returncode != 0 and "no checkpoint" in res.stderr
+
+
+def test_render_shows_any_elite_of_an_archive_run(tmp_path):
+    run_dir = tmp_path / "me"
+    out = run_cli("env=deceptive_ant", "objective=me_es_explore_exploit", *FAST, "population=4",
+                  "generations=2", "center_episodes=1", "env.task.max_steps=30", "qd.heatmap_every=0",
+                  f"hydra.run.dir={run_dir}")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    import torch
+
+    saved = torch.load(run_dir / "checkpoint.pt", weights_only=True)["strategy"]["archive"]
+    cell = int(saved["index"][0])
+    res = render(run_dir, "--cell", cell, "--max-steps", "20", "--frame-every", "10")
+    assert res.returncode == 0, res.stderr
+    assert f"(cell {cell}, return " in res.stdout and (run_dir / f"cell_{cell}.gif").exists()
+    res = render(run_dir, "--best", "--max-steps", "20", "--frame-every", "10")
+    best = int(saved["index"][int(torch.argmax(saved["objective"]))])
+    assert res.returncode == 0 and f"(cell {best}, return " in res.stdout, res.stderr
+    with pytest.raises(
+        SystemExit, match=r"--cell 99999 is not allowed; the archive's \d+ elites are in cells"
+    ):
+        elite({"strategy": {"archive": saved}}, 99999, best=False)
+    with pytest.raises(SystemExit, match="need a run with an archive of policies"):
+        elite({"strategy": {"agents": []}}, None, best=True)

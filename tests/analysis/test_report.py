@@ -44,13 +44,14 @@ def test_the_sweep_ran_every_job_on_its_own_workers(sweep):
 def test_report_figures_exist_and_show_data(sweep):
     out = sweep / "report"
     task = "deceptive_point"
-    for name in (f"{task}_learning_curves.png", f"{task}_final_fitness.png"):
+    for name in (f"{task}_learning_curves.png", f"{task}_final_fitness.png", f"{task}_qd_curves.png"):
         for method in ("es", "quality_evolvability"):
             assert shows_data(out / name, COLORS[method])
     hists = sorted((out / "runs").glob("*.png"))
     assert len(hists) == 2 * len(SEEDS) and all(shows_data(p) for p in hists)
     text = (out / "summary.md").read_text()
     assert f"({task}_learning_curves.png)" in text and "runs/deceptive_point_es_s0.png" in text
+    assert f"({task}_qd_curves.png)" in text
 
 
 def test_summary_numbers_equal_those_recomputed_from_metrics(sweep):
@@ -70,6 +71,9 @@ def test_summary_numbers_equal_those_recomputed_from_metrics(sweep):
         assert outcome["final_frac_mean"] == pytest.approx(escaped.mean(), abs=1e-12)
         assert outcome["runs_mostly"] == int((escaped >= 0.5).sum())
         assert outcome["runs_ever"] == sum(any(r["escaped_frac"] > 0 for r in rows) for rows in runs)
+        for key in ("coverage", "qd_score", "best_fitness"):  # every run's archive of measured centres
+            finals = np.array([rows[-1][key] for rows in runs])
+            assert row["qd"][key]["mean"] == pytest.approx(finals.mean(), abs=1e-12), key
         line = f"| {row['method']} | {len(SEEDS)} | 4 | {final.mean():.3f} ± {final.std():.3f} | "
         assert line in text
 

@@ -82,3 +82,21 @@ def test_the_strategy_how_to_fills_its_grid_and_resumes(tmp_path):
 def test_the_task_how_to_trains_each_kind_of_task(tmp_path, args):
     got = train(tmp_path, "objective=es", *FAST, *args)
     assert got and all(r["invalid_episodes"] == 0 for r in got)
+
+
+def test_the_map_elites_how_to_lists_an_archive_runs_elites(tmp_path):
+    import subprocess
+    import sys
+
+    from docs.examples.archive_elites import elites
+
+    got = train(tmp_path, "objective=me_es_explore_exploit", "strategy.steps_per_parent=2", *POINT_FAST)
+    found = elites(tmp_path / "run")
+    assert (
+        len(found) == got[-1]["archive_size"] and max(e["return"] for e in found) == got[-1]["best_fitness"]
+    )
+    out = subprocess.run([sys.executable, str(EXAMPLES / "archive_elites.py"), str(tmp_path / "run")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    best = max(found, key=lambda e: e["return"])
+    assert out.stdout.splitlines()[0].startswith(f"cell {best['cell']:5d}  return {best['return']:8.3f}")

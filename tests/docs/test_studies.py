@@ -187,3 +187,34 @@ def test_the_saturation_study_reads_a_real_walkers_run(tmp_path):
     saturation.main([str(tmp_path), "--out", str(tmp_path / "out")])
     (row,) = json.loads((tmp_path / "out" / "saturation.json").read_text())["runs"]
     assert row["generations"] == 2 and row["task"] == "deceptive_ant" and 0.0 <= row["saturated_max"] <= 1.0
+
+
+def qd_run(tmp_path, label, seed, width, best, center):
+    """A Run holding only metrics rows of the QD measures: best fitness per generation."""
+    rows = [{"generation": g, "env_steps": 100 * (g + 1), "best_fitness": b, "coverage": 0.01 * (g + 1),
+             "qd_score": 10.0 * g, "center_fitness": center} for g, b in enumerate(best)]  # fmt: skip
+    config = {"seed": seed, "objective": {"name": label, "label": label},
+              "env": {"task": {"make_env": {"trap": {"width": width}}}}}  # fmt: skip
+    return Run(tmp_path, config, rows)
+
+
+def test_the_map_elites_study_counts_escapes_and_the_kept_best_per_width(tmp_path):
+    from docs.studies import map_elites
+
+    runs = [
+        qd_run(tmp_path, "QE-ES", 0, 0.1, [5.0, 7.0, 7.0], center=5.4),  # out at generation 1, fell back
+        qd_run(tmp_path, "QE-ES", 1, 0.1, [5.0, 5.4, 5.45], center=5.45),
+        qd_run(tmp_path, "ME-QE-ES", 0, 0.1, [5.0, 5.9, 6.5], center=2.0),
+        qd_run(tmp_path, "ME-QE-ES", 1, 0.1, [5.0, 5.0, 5.2], center=5.2),
+        qd_run(tmp_path, "QE-ES", 0, 0.7, [5.0, 5.0, 5.0], center=5.0),
+    ]
+    summary = map_elites.summarise(runs)
+    narrow = summary["by_width"]["0.1"]
+    assert narrow["methods"]["QE-ES"]["escaped"] == 1 and narrow["methods"]["ME-QE-ES"]["escaped"] == 1
+    assert narrow["methods"]["QE-ES"]["escaped_ci95"] == list(wilson(1, 2))
+    assert narrow["methods"]["ME-QE-ES"]["best_fitness"]["mean"] == pytest.approx((6.5 + 5.2) / 2)
+    # seed 0's archive best 6.5 ≥ QE-ES's final centre 5.4; seed 1's 5.2 < 5.45
+    assert narrow["best_vs_qe_es_final_centre"] == {"QE-ES": 2, "ME-QE-ES": 1}
+    assert [r["first_escape"] for r in summary["runs"] if r["width"] == 0.1 and r["seed"] == 0] == [2, 1]
+    assert summary["by_width"]["0.7"]["methods"]["QE-ES"]["escaped"] == 0
+    assert "QE-ES | 2 | 1/2" in map_elites.table(summary)
