@@ -54,11 +54,18 @@ RECENT, RECENT_BEST = 5, 2  # exploit: the 2 best of the last 5 discovered cells
 EXPLORE_UNIFORM = 0.1  # explore: the share of the probability spread over every elite
 
 
+def best_first(values: Tensor) -> Tensor:
+    """Indices by value, highest first; among equal values the later (the more recently discovered)
+    first, as ME-ES's code's flipped ``argsort`` orders them."""
+    flipped = torch.argsort(values.double().flip(0), descending=True, stable=True)
+    return values.numel() - 1 - flipped
+
+
 def explore_probabilities(novelty: Tensor, rule: str) -> Tensor:
     """p over the filled cells (in discovery order) for an explore phase, from the elites' novelty."""
     n = novelty.numel()
     top = torch.zeros(n, dtype=torch.bool)
-    top[torch.argsort(novelty, descending=True, stable=True)[:TOP_NOVEL]] = True
+    top[best_first(novelty)[:TOP_NOVEL]] = True
     if rule == "qdax":
         return top.double() / top.sum()
     scores = torch.where(top, novelty.double(), torch.zeros((), dtype=torch.float64))
@@ -77,14 +84,14 @@ def exploit_probabilities(best_train: Tensor, fitness: Tensor, rule: str, coin: 
     )
     if rule == "qdax":
         chosen = recent if coin >= 0.5 else torch.arange(n)
-        best = chosen[torch.argsort(fitness[chosen].double(), descending=True, stable=True)[:RECENT_BEST]]
+        best = chosen[best_first(fitness[chosen])[:RECENT_BEST]]
         p[best] = 1.0 / len(best)
         return p
     shifted = best_train.double() + (1 - best_train.double().min())
     if coin < 0.5 or n < RECENT:
-        p[int(torch.argmax(shifted))] = 1.0
+        p[int(best_first(shifted)[0])] = 1.0
         return p
-    best = recent[torch.argsort(shifted[recent], descending=True, stable=True)[:RECENT_BEST]]
+    best = recent[best_first(shifted[recent])[:RECENT_BEST]]
     p[best] = shifted[best] / shifted[best].sum()
     return p
 
@@ -161,7 +168,7 @@ class MapElitesES(Strategy):
 
     # The archive.
 
-    def offer(self, theta: Tensor, measured: Evaluation, best_train: float | None, generation: int) -> int:
+    def offer(self, theta: Tensor, measured: Evaluation, best_train: float | None) -> int:
         """Offer a measured centre to the archive (pyribs' status: 0 kept out, 1 replaced, 2 new cell);
         b of the cell it enters becomes ``best_train`` (its own mean return for the first policy)."""
         outcome = mean_outcome(measured)
@@ -206,10 +213,10 @@ class MapElitesES(Strategy):
     def ask(self, generation: int) -> Offspring:
         if not self.discovered:  # the first policy, measured and entered
             self.measured = self.measure(self._center, generation, "init")
-            if not self.offer(self._center, self.measured, None, generation):
+            if not self.offer(self._center, self.measured, None):
                 raise ValueError("the initial policy's centre episodes are all invalid: no archive to start")
-        if generation % self.steps_per_parent == 0 or self.previous is None:
-            self.choose(generation)
+        if generation % self.steps_per_parent == 0 or self.previous is None:  # (None: the chain's centre
+            self.choose(generation)  # had no valid episode, so it has no cell to go on from)
         offspring = sample(
             self._center, self.noise, self.population, self.sigma, self.mirrored, self.seed, generation, 0
         )
@@ -237,7 +244,7 @@ class MapElitesES(Strategy):
         elite = archives.elite_at(self.archive, bc)
         if elite is not None and torch.equal(torch.from_numpy(elite["measures"]).double(), bc):
             self.best_train[cell] = step_best  # the step went from the cell's elite: its b is this step's
-        self.status = self.offer(self._center, self.measured, step_best, gen.index + 1)
+        self.status = self.offer(self._center, self.measured, step_best)
         outcome = mean_outcome(self.measured)
         self.previous = None if outcome is None else (archives.cell_of(self.archive, outcome[1]), outcome[1])
 

@@ -49,6 +49,16 @@ def test_code_exploit_on_tails_takes_the_two_best_of_the_last_five_in_proportion
     assert torch.allclose(p, torch.tensor([0, 0, 0, 0, 10 / 16, 0, 6 / 16, 0], dtype=F64))
 
 
+def test_among_equal_returns_the_later_cell_is_the_best_as_in_the_code():
+    # a step's b goes to the cell it left and to the cell it made: ties are common, and the code's flipped
+    # argsort takes the more recently discovered
+    b = torch.tensor([4.0, 1.0, 4.0, 2.0], dtype=F64)
+    assert int(torch.argmax(exploit_probabilities(b, b, "code", 0.1))) == 2
+    b = torch.tensor([0.0, 0.0, 0.0, 0.0, 3.0, 1.0, 3.0, 3.0], dtype=F64)  # recent: cells 4..7
+    p = exploit_probabilities(b, b, "code", 0.9)
+    assert torch.allclose(p, torch.tensor([0, 0, 0, 0, 0, 0, 0.5, 0.5], dtype=F64))
+
+
 def test_qdax_exploit_is_uniform_over_the_two_fittest_or_the_two_best_recent():
     fitness = torch.tensor([3.0, 9.0, 1.0, 2.0, 8.0, -1.0, 4.0, 0.0], dtype=F64)
     best = exploit_probabilities(fitness * 0, fitness, "qdax", 0.2)
@@ -87,7 +97,7 @@ def scripted(me: MapElitesES, points: list[tuple[float, float, float]]) -> None:
     """Elites at the BCs (x, y) with training return b, offered in order (each its own cell)."""
     for x, y, b in points:
         theta = torch.tensor([x, y, 0.0, 0.0])
-        assert me.offer(theta, centre(theta), b, 0) == 2
+        assert me.offer(theta, centre(theta), b) == 2
         me.novelty.observe(centre(theta), 0)
 
 
