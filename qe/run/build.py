@@ -97,10 +97,20 @@ def build(
             raise ConfigError(str(err)) from err
     strategy = build_strategy(cfg, objectives, task)
     check_phases(strategy, selection)
+    qd = build_qd(cfg)
+    for name, archive in (
+        ("env.archive", getattr(qd, "archive", None)),
+        ("strategy.archive", getattr(strategy, "archive", None)),
+    ):
+        if archive is not None and task.bc_dim is not None and archive.measure_dim != task.bc_dim:
+            raise ConfigError(
+                f"{name} spans {archive.measure_dim} BC dimensions, but the task's BC has {task.bc_dim}: set "
+                f"{name}'s dims (or cells) and ranges for each of its {task.bc_dim}"
+            )
     logger = build_node(cfg, "logger")
     if not isinstance(logger, Logger):
         raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.run.loggers.Logger")
-    return RunParts(strategy, task, selection, GuardedLogger(logger), launch, output, method, build_qd(cfg))
+    return RunParts(strategy, task, selection, GuardedLogger(logger), launch, output, method, qd)
 
 
 def build_qd(cfg: DictConfig) -> QDMeasures | None:

@@ -144,8 +144,12 @@ def test_qd_measures_and_heatmaps_reach_wandb(tmp_path):
     ],
 )
 def test_bad_archive_settings_are_one_line_before_any_work(tmp_path, override, message):
-    fast = FAST if override == "env=function" else POINT_FAST  # (the function task has no slots to set)
-    out = run_cli(*fast, "objective=me_es_explore_exploit", override, f"hydra.run.dir={tmp_path / 'run'}")
+    fast = FAST if override in ("env=function", "env=gym") else POINT_FAST  # (these have no slots to set)
+    if override == "env=gym":  # a 1-D BC (Pendulum's first observation) against the 2-D grid
+        override = ["env=gym", "env.id=Pendulum-v1", "env.outcome.bc=['obs[0]']", "+archive@env.archive=grid"]
+    else:
+        override = [override]
+    out = run_cli(*fast, "objective=me_es_explore_exploit", *override, f"hydra.run.dir={tmp_path / 'run'}")
     assert out.returncode == 2 and out.stderr.startswith(message), out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
     assert (

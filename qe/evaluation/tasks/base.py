@@ -25,6 +25,8 @@ class Task(Part, ABC):
     episode_steps: int | None = None
     #: Env steps per second this process measured at start-up, if it did (``qe.run.budget``).
     steps_per_s: float | None = None
+    #: The BC's dimension, where the task knows it before any episode (an archive over it is checked).
+    bc_dim: int | None = None
 
     @property
     @abstractmethod

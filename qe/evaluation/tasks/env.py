@@ -74,6 +74,7 @@ class EnvTask(Task):
         act_dim = probe.action_spec.shape[-1]
         self.policy = checks.nested("policy", MLPPolicy, obs_dim, act_dim, **policy)
         self.obs_dim = obs_dim
+        self.bc_dim = int(probe.observation_spec["bc"].shape[-1])
         self.obs_norm = checks.nested("obs_norm", ObsNormalizer, obs_dim, **obs_norm)
         self._geometry = getattr(probe, "geometry", None)
         self.name = f"env {getattr(make_env, 'keywords', {}).get('env_id') or type(probe).__name__}"
