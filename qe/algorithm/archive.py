@@ -4,9 +4,9 @@ An elite is a policy θ (``solution``), its centre episodes' mean return (``obje
 (``measures``). pyribs inserts with MAP-Elites' strict rule: an empty cell is always filled, an occupied
 one replaced only by a strictly greater objective; a BC outside the bounds lands in the edge cell (grid)
 or the nearest centroid (CVT). Its statistics are the run's QD measures: coverage, QD score Σ (f − offset)
-and the best objective. The env configs set each task's grid (``archive:`` in ``conf/env/``, as ME-ES's
-code sets it: 91 × 91 cells over [−50, 50]² for the deceptive Humanoid, 10 × 10 over [−40, 40]² for the
-Ant maze); ``grid`` and ``cvt`` check the values before pyribs allocates.
+and the best objective. Each task's grid is its ``env.archive`` (``conf/archive/``, as ME-ES's code sets
+it: 91 × 91 cells over [−50, 50]² for the deceptive Humanoid, 10 × 10 over [−40, 40]² for the Ant maze);
+``grid`` and ``cvt`` check the values before pyribs allocates.
 """
 
 from __future__ import annotations

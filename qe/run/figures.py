@@ -106,7 +106,7 @@ def archive_heatmap(archive, path: str | Path, geometry: dict | None, title: str
     over the archive's bounds."""
     from ribs.archives import CVTArchive
 
-    data = archive.data()
+    data = archive.data(["index", "objective"])
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5))
     lo, hi = archive.lower_bounds, archive.upper_bounds

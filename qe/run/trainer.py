@@ -85,8 +85,9 @@ def check_loop(generations: int, population_every: int, progress: bool) -> None:
 
 class Trainer:
     """Runs ``generations`` ES generations of ``task`` with ``strategy``, ranking offspring by
-    ``selection``; ``logger`` records (a ``qe.parts`` part too) and ``outputs`` writes the run directory
-    (None: nothing is written). On a process group (``context``) every rank runs this loop alike and
+    ``selection``; ``qd`` measures the archive of its measured centres (``qe.run.qd``, where the task has a
+    grid), ``logger`` records (a ``qe.parts`` part too) and ``outputs`` writes the run directory (None:
+    nothing is written). On a process group (``context``) every rank runs this loop alike and
     only the main rank records.
 
     Its checkpoint (``state_dict``) is composed of its parts' states, the metrics rows it covers and the

@@ -33,7 +33,15 @@ def sweep_jobs(preset: str) -> list[list[str]]:
 
 
 #: grids of another shape, tested on their own below
-SWEEPS = {"trap_sweep", "novelty_point", "novelty_ant", "fall_back", "directional", "saturation"}
+SWEEPS = {
+    "trap_sweep",
+    "novelty_point",
+    "novelty_ant",
+    "fall_back",
+    "directional",
+    "saturation",
+    "map_elites_point",
+}
 
 
 def test_every_preset_is_tested():
@@ -155,3 +163,22 @@ def test_the_earlier_point_studies_keep_the_robot_they_were_measured_on(preset):
         assert compose("config").env.task.make_env.dynamics == "soft_reversing_unicycle"
         cfg = compose("config", overrides=[f"+experiment={preset}"])
         assert cfg.env.task.make_env.dynamics == "clamped_unicycle"
+
+
+ARCHIVE_METHODS = {"es", "quality_evolvability", "novelty", "me_es_explore", "me_es_exploit",
+                   "me_es_explore_exploit", "me_qe_es"}  # fmt: skip
+
+
+def test_the_map_elites_preset_sets_the_archive_methods_beside_es_qe_es_and_ns_es_at_two_traps():
+    jobs = [dict(arg.split("=", 1) for arg in job) for job in sweep_jobs("map_elites_point")]
+    widths = {"0.0857143", "0.7"}  # the paper's trap and the trap sweep's widest
+    grid = {(job["objective"], job["env.task.make_env.trap.width"], int(job["seed"])) for job in jobs}
+    assert len(jobs) == len(grid) == 7 * 2 * 10
+    assert grid == set(itertools.product(ARCHIVE_METHODS, widths, range(10)))
+    with initialize_config_module("conf", version_base="1.3"):
+        cfg = compose("config", overrides=["+experiment=map_elites_point", "objective=me_es_explore_exploit"])
+    settings(cfg)
+    assert (cfg.population, cfg.generations, cfg.center_episodes) == (1000, 200, 30)
+    assert cfg.env.name == "deceptive_point" and cfg.env.task.make_env.dynamics == "soft_reversing_unicycle"
+    assert cfg.env.task.batch_size == 1000 + 30  # a generation's episodes in one wave
+    assert cfg.strategy.steps_per_parent == 10 and list(cfg.strategy.phases) == ["exploit", "explore"]

@@ -38,6 +38,10 @@ ELSEWHERE = {
         "tests.docs.test_studies",
         "test_the_diagnosis_reads_a_real_runs_populations",
     ),
+    "python -m docs.studies.map_elites": (
+        "tests.docs.test_studies",
+        "test_the_map_elites_study_reads_real_runs",
+    ),
     "python -m docs.studies.saturation": (
         "tests.docs.test_studies",
         "test_the_saturation_study_reads_a_real_walkers_run",

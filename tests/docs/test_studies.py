@@ -218,3 +218,25 @@ def test_the_map_elites_study_counts_escapes_and_the_kept_best_per_width(tmp_pat
     assert [r["first_escape"] for r in summary["runs"] if r["width"] == 0.1 and r["seed"] == 0] == [2, 1]
     assert summary["by_width"]["0.7"]["methods"]["QE-ES"]["escaped"] == 0
     assert "QE-ES | 2 | 1/2" in map_elites.table(summary)
+
+
+def test_the_map_elites_study_reads_real_runs_and_refuses_a_directory_without_them(tmp_path, capsys):
+    from docs.studies import map_elites
+
+    out = run_cli("+experiment=map_elites_point", *POINT_FAST, "objective=me_es_explore_exploit",
+                  f"hydra.run.dir={tmp_path / 'runs' / 'me'}")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    summary = map_elites.main([str(tmp_path / "runs"), "--out", str(tmp_path / "out")])
+    (row,) = summary["runs"]
+    rows = [
+        json.loads(line) for line in (tmp_path / "runs" / "me" / "metrics.jsonl").read_text().splitlines()
+    ]
+    assert row["best_fitness"] == rows[-1]["best_fitness"] and row["escaped"] == (
+        rows[-1]["best_fitness"] > 6
+    )
+    assert summary["by_width"]["0.0857143"]["methods"]["ME-ES explore-exploit"]["runs"] == 1
+    assert json.loads((tmp_path / "out" / "map_elites.json").read_text()) == summary
+    assert "ME-ES explore-exploit | 1 |" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as err:
+        map_elites.main([str(tmp_path / "out"), "--out", str(tmp_path / "again")])
+    assert err.value.code == 2 and capsys.readouterr().err.startswith("error: no runs")
