@@ -2,9 +2,10 @@
 
 ``python -m docs.studies.map_elites DIR [DIR ...] --out OUT`` writes ``OUT/map_elites.json`` and prints a
 table per trap width: per method, the runs that escaped (some measured centre ends beyond ``ESCAPE_X``,
-the front wall's far side; a 95% Wilson interval), and the final coverage, QD score and best fitness of the
-archive of measured centres (mean ± std, with the median), and each seed's best fitness beside QE-ES's
-final centre fitness. It reads the rows every run writes (``qe.run.qd``): ``+experiment=map_elites_point``.
+the front wall's far side; a 95% Wilson interval), those whose last centre ends there, and the final
+coverage, QD score and best fitness of the archive of measured centres (mean ± std over the runs), and
+each seed's best fitness beside QE-ES's final centre fitness. It reads the rows every run writes
+(``qe.run.qd``): ``+experiment=map_elites_point``.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ def run_summary(run: Run) -> dict:
         "generations": run.generations,
         "env_steps": last["env_steps"],
         "escaped": last["best_fitness"] > ESCAPE_X,
+        "ends_out": last["center_fitness"] > ESCAPE_X,
         "first_escape": next((r["generation"] for r in run.rows if r["best_fitness"] > ESCAPE_X), None),
         "center_fitness": last["center_fitness"],
         **{key: last[key] for key in MEASURES},
@@ -49,8 +51,9 @@ def method_rows(runs: list[dict]) -> dict:
     out: dict[str, dict] = {}
     for method in dict.fromkeys(r["method"] for r in runs):
         mine = [r for r in runs if r["method"] == method]
-        k, n = sum(r["escaped"] for r in mine), len(mine)
-        row = {"runs": n, "escaped": k, "escaped_ci95": list(wilson(k, n)),
+        k, n, ends = sum(r["escaped"] for r in mine), len(mine), sum(r["ends_out"] for r in mine)
+        row = {"runs": n, "generations": min(r["generations"] for r in mine), "escaped": k,
+               "escaped_ci95": list(wilson(k, n)), "ends_out": ends, "ends_out_ci95": list(wilson(ends, n)),
                "env_steps": int(np.mean([r["env_steps"] for r in mine]))}  # fmt: skip
         for key in MEASURES:
             values = np.array([r[key] for r in mine])
@@ -80,21 +83,24 @@ def summarise(runs: list[Run]) -> dict:
 
 
 def table(summary: dict) -> str:
+    """A markdown table per trap width: escapes and the final QD measures, method by method."""
     lines = []
     for width, got in summary["by_width"].items():
         lines += [
             f"trap width / reach {width}",
-            "method | runs | escaped (95% CI) | coverage | QD score | best fitness",
+            "",
+            "| method | runs | generations | env steps | escaped (95% CI) | final centre out | coverage "
+            "| QD score | best fitness |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for method, row in got["methods"].items():
-            lo, hi = row["escaped_ci95"]
-            cells = [
-                f"{row[k]['mean']:.4g} ± {row[k]['std']:.2g} (median {row[k]['median']:.4g})"
-                for k in MEASURES
-            ]
+            n, (lo, hi) = row["runs"], row["escaped_ci95"]
+            cells = [f"{row[k]['mean']:.4g} ± {row[k]['std']:.2g}" for k in MEASURES]
             lines.append(
-                f"{method} | {row['runs']} | {row['escaped']}/{row['runs']} ({lo:.2f}–{hi:.2f}) | "
+                f"| {method} | {n} | {row['generations']} | {row['env_steps'] / 1e6:.1f} M | "
+                f"{row['escaped']}/{n} ({lo:.2f}–{hi:.2f}) | {row['ends_out']}/{n} | "
                 + " | ".join(cells)
+                + " |"
             )
         lines.append("")
     return "\n".join(lines)

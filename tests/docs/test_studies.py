@@ -217,7 +217,8 @@ def test_the_map_elites_study_counts_escapes_and_the_kept_best_per_width(tmp_pat
     assert narrow["best_vs_qe_es_final_centre"] == {"QE-ES": 2, "ME-QE-ES": 1}
     assert [r["first_escape"] for r in summary["runs"] if r["width"] == 0.1 and r["seed"] == 0] == [2, 1]
     assert summary["by_width"]["0.7"]["methods"]["QE-ES"]["escaped"] == 0
-    assert "QE-ES | 2 | 1/2" in map_elites.table(summary)
+    assert narrow["methods"]["QE-ES"]["ends_out"] == 0 and narrow["methods"]["ME-QE-ES"]["ends_out"] == 0
+    assert "| QE-ES | 2 | 3 | 0.0 M | 1/2 (" in map_elites.table(summary)
 
 
 def test_the_map_elites_study_reads_real_runs_and_refuses_a_directory_without_them(tmp_path, capsys):
@@ -236,7 +237,7 @@ def test_the_map_elites_study_reads_real_runs_and_refuses_a_directory_without_th
     )
     assert summary["by_width"]["0.0857143"]["methods"]["ME-ES explore-exploit"]["runs"] == 1
     assert json.loads((tmp_path / "out" / "map_elites.json").read_text()) == summary
-    assert "ME-ES explore-exploit | 1 |" in capsys.readouterr().out
+    assert "| ME-ES explore-exploit | 1 | 3 |" in capsys.readouterr().out
     with pytest.raises(SystemExit) as err:
         map_elites.main([str(tmp_path / "out"), "--out", str(tmp_path / "again")])
     assert err.value.code == 2 and capsys.readouterr().err.startswith("error: no runs")
