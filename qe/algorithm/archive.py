@@ -19,6 +19,7 @@ from ribs.archives import ArchiveBase, CVTArchive, GridArchive
 from torch import Tensor
 
 from qe import checks
+from qe.evaluation.records import Evaluation, valid_mask
 
 
 def check_ranges(ranges: Sequence[Sequence[float]]) -> list[tuple[float, float]]:
@@ -84,6 +85,15 @@ def cvt(
         objective_dtype=np.float64,
         measures_dtype=np.float64,
     )
+
+
+def mean_outcome(ev: Evaluation) -> tuple[float, Tensor] | None:
+    """(mean return, mean BC) over a measured centre's valid episodes, what it offers to an archive;
+    None if none is valid."""
+    valid = valid_mask(ev)
+    if not bool(valid.any()):
+        return None
+    return float(ev.fitness[valid].double().mean()), ev.bc[valid].double().mean(dim=0)
 
 
 def offer(archive: ArchiveBase, theta: Tensor, fitness: float, bc: Tensor) -> tuple[int, int]:

@@ -96,14 +96,6 @@ def exploit_probabilities(best_train: Tensor, fitness: Tensor, rule: str, coin: 
     return p
 
 
-def mean_outcome(ev: Evaluation) -> tuple[float, Tensor] | None:
-    """(mean return, mean BC) over a measurement's valid episodes, or None if none is valid."""
-    valid = valid_mask(ev)
-    if not bool(valid.any()):
-        return None
-    return float(ev.fitness[valid].double().mean()), ev.bc[valid].double().mean(dim=0)
-
-
 class MapElitesES(Strategy):
     """ME-ES behind ``ask``/``tell`` (module docstring). ``archive`` makes the MAP-Elites archive for a
     policy of ``solution_dim`` parameters (``qe.algorithm.archive``); θ_0 is the run's."""
@@ -171,7 +163,7 @@ class MapElitesES(Strategy):
     def offer(self, theta: Tensor, measured: Evaluation, best_train: float | None) -> int:
         """Offer a measured centre to the archive (pyribs' status: 0 kept out, 1 replaced, 2 new cell);
         b of the cell it enters becomes ``best_train`` (its own mean return for the first policy)."""
-        outcome = mean_outcome(measured)
+        outcome = archives.mean_outcome(measured)
         if outcome is None:
             return 0
         fitness, bc = outcome
@@ -201,7 +193,7 @@ class MapElitesES(Strategy):
         coin = float(torch.rand((), generator=draw, dtype=torch.float64))
         p = self.probabilities(self.phase, coin)
         self.parent = self.discovered[int(torch.multinomial(p, 1, generator=draw))]
-        bc = mean_outcome(self.evaluations[self.parent])[1]  # the elite's BC, as entered
+        bc = archives.mean_outcome(self.evaluations[self.parent])[1]  # the elite's BC, as entered
         elite = archives.elite_at(self.archive, bc)
         self._center.data.copy_(torch.from_numpy(elite["solution"]))
         self.optimizer = self.make_optimizer([self._center])
@@ -245,7 +237,7 @@ class MapElitesES(Strategy):
         if elite is not None and torch.equal(torch.from_numpy(elite["measures"]).double(), bc):
             self.best_train[cell] = step_best  # the step went from the cell's elite: its b is this step's
         self.status = self.offer(self._center, self.measured, step_best)
-        outcome = mean_outcome(self.measured)
+        outcome = archives.mean_outcome(self.measured)
         self.previous = None if outcome is None else (archives.cell_of(self.archive, outcome[1]), outcome[1])
 
     def metrics(self) -> dict[str, float]:

@@ -19,7 +19,7 @@ from ribs.archives import ArchiveBase
 
 from qe import checks
 from qe.algorithm import archive as archives
-from qe.evaluation.records import Evaluation, valid_mask
+from qe.evaluation.records import Evaluation
 from qe.parts import Generation, Part, Run, RunEnd
 
 from .figures import archive_heatmap
@@ -40,10 +40,9 @@ class QDMeasures(Part):
         self._geometry = run.geometry
 
     def observe(self, center: Evaluation, generation: int) -> None:
-        valid = valid_mask(center)
-        if bool(valid.any()):
-            fitness = float(center.fitness[valid].double().mean())
-            archives.offer(self.archive, torch.zeros(0), fitness, center.bc[valid].double().mean(dim=0))
+        outcome = archives.mean_outcome(center)
+        if outcome is not None:
+            archives.offer(self.archive, torch.zeros(0), *outcome)
 
     def update(self, gen: Generation) -> None:
         if self._dir is not None and self.heatmap_every and gen.index % self.heatmap_every == 0:
