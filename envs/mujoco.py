@@ -37,6 +37,8 @@ from pathlib import Path
 import gymnasium as gym
 import numba
 import numpy as np
+from numba import types
+from numba.experimental import structref
 
 from .directions import DIRECTIONS
 from .kernels import clip
@@ -373,13 +375,13 @@ def _position(humanoid, xpos, body, masses, mass):  # noqa: ANN001, ANN202
 
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
-def _before_step(slots, actions, low, high, ctrls, humanoid, xpos, body, masses, mass, before):  # noqa: ANN001
+def _before_step(w, slots, actions):  # noqa: ANN001, ANN202
     """Each stepped slot's action clipped into its ``ctrl``, and its position before the step."""
     for k in slots:
-        ctrl, action = ctrls[k], actions[k]
+        ctrl, action = w.ctrl[k], actions[k]
         for j in range(ctrl.shape[0]):
-            ctrl[j] = clip(np.float64(action[j]), low[j], high[j])
-        before[k, 0], before[k, 1] = _position(humanoid, xpos[k], body, masses, mass)
+            ctrl[j] = clip(np.float64(action[j]), w.low[j], w.high[j])
+        w.before[k, 0], w.before[k, 1] = _position(w.humanoid, w.xpos[k], w.body, w.masses, w.mass)
 
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
@@ -422,38 +424,68 @@ def _health_and_reward(humanoid, q, v, force, ctrl, moved, settings):  # noqa: A
 
 
 @numba.njit(cache=True, nogil=True, boundscheck=False)
-def _after_step(  # noqa: ANN202 - one pass over the slots: every array the step reads or writes
-    slots, humanoid, sources, clipped, qpos, qvel, cfrc, ctrls, xpos, body, masses, mass, directions, tail,
-    settings, kind, steps, limit, before, obs, bc, fitness, escaped, reward, terminated, truncated,
-):  # noqa: ANN001  # fmt: skip
+def _after_step(w, slots):  # noqa: ANN001, ANN202
     """After the physics: each stepped slot's observation row (float32), BC, fitness, escape, reward and
     ends, as ``InPlaceStep`` and ``MujocoTask`` compute them (the reward to rounding)."""
-    terminate, parts, ended = settings[11] != 0.0, clipped.shape[0], False
+    settings = w.settings
+    terminate, parts, ended = settings[11] != 0.0, w.clipped.shape[0], False
     f_low, f_high = settings[7], settings[8]
     for k in slots:
-        q, direction = qpos[k], directions[k]
-        _observation_row(obs[k], sources, k * parts, clipped, f_low, f_high, direction, tail)
-        x1, y1 = _position(humanoid, xpos[k], body, masses, mass)
-        if humanoid:
-            bc[k, 0], bc[k, 1] = np.float32(x1), np.float32(y1)
+        q, direction = w.qpos[k], w.directions[k]
+        _observation_row(w.obs[k], w.sources, k * parts, w.clipped, f_low, f_high, direction, w.tail)
+        x1, y1 = _position(w.humanoid, w.xpos[k], w.body, w.masses, w.mass)
+        bc = w.bc[k]
+        if w.humanoid:
+            bc[0], bc[1] = np.float32(x1), np.float32(y1)
         else:
-            bc[k, 0], bc[k, 1] = np.float32(q[0]), np.float32(q[1])
-        fitness[k], escaped[k] = _outcome(bc[k, 0], bc[k, 1], direction[0], direction[1], kind, ESCAPE_X)
-        healthy, reward[k] = _health_and_reward(
-            humanoid, q, qvel[k], cfrc[k], ctrls[k], x1 - before[k, 0], settings
+            bc[0], bc[1] = np.float32(q[0]), np.float32(q[1])
+        w.fitness[k], w.escaped[k] = _outcome(bc[0], bc[1], direction[0], direction[1], w.kind, ESCAPE_X)
+        healthy, w.reward[k] = _health_and_reward(
+            w.humanoid, q, w.qvel[k], w.cfrc[k], w.ctrl[k], x1 - w.before[k, 0], settings
         )
-        steps[k] += 1
-        terminated[k] = terminate and not healthy
-        truncated[k] = limit > 0 and steps[k] >= limit
-        ended |= terminated[k] or truncated[k]
+        w.steps[k] += 1
+        w.terminated[k] = terminate and not healthy
+        w.truncated[k] = w.limit > 0 and w.steps[k] >= w.limit
+        ended |= w.terminated[k] or w.truncated[k]
     return ended
+
+
+@structref.register
+class WorldsType(types.StructRef):
+    """The numba type of ``Worlds``."""
+
+    def preprocess_fields(self, fields):  # noqa: ANN001, ANN201 - numba's hook
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class Worlds(structref.StructRefProxy):
+    """What ``MujocoBatch``'s two compiled passes read and write, as one object (``WORLD_FIELDS``): the K
+    worlds' arrays (views of their own memory, in typed lists), the task's settings and the caller's
+    buffers. A call takes it as one argument: the typed lists passed one by one cost a microsecond each
+    to unbox, on every step."""
+
+
+WORLD_FIELDS = (
+    "humanoid", "kind", "body", "mass", "tail", "limit", "low", "high", "masses", "settings", "clipped",
+    "sources", "qpos", "qvel", "cfrc", "ctrl", "xpos", "directions", "steps", "before",
+    "obs", "bc", "fitness", "escaped", "reward", "terminated", "truncated",
+)  # fmt: skip
+structref.define_proxy(Worlds, WorldsType, WORLD_FIELDS)
+
+
+@numba.njit(cache=True)
+def _worlds(*fields):  # noqa: ANN002, ANN202
+    """``Worlds(*fields)``, compiled once and cached (the proxy's own constructor is compiled anew in every
+    process)."""
+    return Worlds(*fields)
 
 
 class MujocoBatch:
     """K ``MujocoTask`` envs stepped as one, ``BatchedGymEnv``'s fast path for them: each slot's action
     clipped into its ``ctrl`` and its position read in one compiled pass, the K worlds' physics in turn
     (``mj_step`` ``frame_skip`` times, ``mj_rnePostConstraint``), then one compiled pass writing every
-    slot's observation row, BC, fitness, escape, reward and ends into the caller's buffers.
+    slot's observation row, BC, fitness, escape, reward and ends into the caller's buffers (given once,
+    ``bind``). Both passes take the worlds as one ``Worlds``.
 
     The observation, BC, fitness, escape and ends are ``MujocoTask.step``'s, bit for bit (the same copies,
     comparisons and ``_outcome``); the reward is gymnasium's to rounding (its sums in index order, not
@@ -466,58 +498,73 @@ class MujocoBatch:
 
     def __init__(self, tasks: list[MujocoTask], limits: list[int | None]) -> None:
         import mujoco
-        from numba.typed import List
 
         self.mj_step, self.mj_rne = mujoco.mj_step, mujoco.mj_rnePostConstraint
         first, steps = tasks[0]._physics, [p._physics for p in tasks]
         self.models, self.datas = [p.model for p in steps], [p.data for p in steps]
-        self.frame_skip, self.humanoid, self.kind = first.frame_skip, first.humanoid, tasks[0].kind
-        self.tasks, k = tasks, len(tasks)
-
-        def typed(arrays: list[np.ndarray]) -> List:
-            out = List()
-            for array in arrays:
-                out.append(flat(array))  # views: the worlds' own memory
-            return out
-
-        self.qpos, self.qvel = typed([p.qpos for p in steps]), typed([p.qvel for p in steps])
-        self.ctrl, self.cfrc = typed([p.ctrl for p in steps]), typed([p.cfrc for p in steps])
-        self.xpos = typed([(p.xipos if p.humanoid else p.data.xpos) for p in steps])
-        self.sources = typed([source for p in steps for source, _ in p.parts])
-        self.clipped = np.array([clipped for _, clipped in first.parts], np.bool_)
-        self.body = 0 if first.humanoid else first.body
-        self.masses, self.mass = first.model.body_mass, float(first.model.body_mass.sum())
-        self.low, self.high = first.low, first.high
+        self.frame_skip, self.tasks, k = first.frame_skip, tasks, len(tasks)
         f_low, f_high = (-np.inf, np.inf) if first.humanoid else first.contact_force_range
         c_low, c_high = first.contact_cost_range if first.humanoid else (-np.inf, np.inf)
         ends = [*first.healthy_z, f_low, f_high, c_low, c_high, first.terminate_when_unhealthy]
-        self.settings = np.array([first.dt, *first.weights, *ends], np.float64)
-        self.tail = 2 if tasks[0].directional else 0
         self.directions = np.zeros((k, 2), np.float32)
         self.steps = np.zeros(k, np.int64)
-        self.limit = min((n for n in limits if n is not None), default=0)  # 0: no time limit
-        self.before = np.zeros((k, 2))
-        self.escaped = np.zeros(k, np.bool_)  # where the caller keeps no ``escaped``
+        self.worlds: Worlds | None = None  # made by ``bind``
+        self._arrays = {
+            "humanoid": first.humanoid,
+            "kind": tasks[0].kind,
+            "body": 0 if first.humanoid else first.body,
+            "mass": float(first.model.body_mass.sum()),
+            "tail": 2 if tasks[0].directional else 0,
+            "limit": min((n for n in limits if n is not None), default=0),  # 0: no time limit
+            "low": first.low,
+            "high": first.high,
+            "masses": first.model.body_mass,
+            "settings": np.array([first.dt, *first.weights, *ends], np.float64),
+            "clipped": np.array([clipped for _, clipped in first.parts], np.bool_),
+            "sources": typed([source for p in steps for source, _ in p.parts]),
+            "qpos": typed([p.qpos for p in steps]),  # views: the worlds' own memory
+            "qvel": typed([p.qvel for p in steps]),
+            "cfrc": typed([p.cfrc for p in steps]),
+            "ctrl": typed([p.ctrl for p in steps]),
+            "xpos": typed([(p.xipos if p.humanoid else p.data.xpos) for p in steps]),
+            "directions": self.directions,
+            "steps": self.steps,
+            "before": np.zeros((k, 2)),
+        }
+
+    def bind(self, obs: np.ndarray, info: dict, reward: np.ndarray, terminated: np.ndarray,
+             truncated: np.ndarray) -> None:  # fmt: skip
+        """The caller's buffers every step writes: ``obs`` (K, obs_dim) float32, ``info``'s ``bc`` and
+        ``fitness`` (and ``escaped`` where it keeps one), ``reward``, the ends."""
+        k = len(self.steps)
+        escaped = info.get("escaped", np.zeros(k, np.bool_))
+        buffers = {"obs": obs, "bc": info["bc"], "fitness": info["fitness"], "escaped": escaped}
+        buffers.update(reward=reward, terminated=terminated, truncated=truncated)
+        fields = {**self._arrays, **buffers}
+        self.worlds = _worlds(*(fields[name] for name in WORLD_FIELDS))
 
     def reset(self, slot: int) -> None:
         """After ``tasks[slot]`` was reset: its step count and direction."""
         self.steps[slot] = 0
         self.directions[slot] = self.tasks[slot]._direction
 
-    def step(self, actions: np.ndarray, slots: np.ndarray, obs: np.ndarray, info: dict, reward: np.ndarray,
-             terminated: np.ndarray, truncated: np.ndarray) -> bool:  # fmt: skip
-        """Step ``slots`` with their rows of ``actions``; write their rows of ``obs``, ``info``'s buffers,
-        ``reward`` and the ends. Returns whether an episode ended."""
-        _before_step(slots, actions, self.low, self.high, self.ctrl, self.humanoid, self.xpos, self.body,
-                     self.masses, self.mass, self.before)  # fmt: skip
+    def step(self, actions: np.ndarray, slots: np.ndarray) -> bool:
+        """Step ``slots`` with their rows of ``actions``, writing their rows of the bound buffers. Returns
+        whether an episode ended."""
+        worlds = self.worlds
+        _before_step(worlds, slots, actions)
         models, datas, skip = self.models, self.datas, self.frame_skip
         for k in slots.tolist():
             self.mj_step(models[k], datas[k], nstep=skip)
             self.mj_rne(models[k], datas[k])
-        escaped = info.get("escaped", self.escaped)
-        return _after_step(
-            slots, self.humanoid, self.sources, self.clipped, self.qpos, self.qvel, self.cfrc, self.ctrl,
-            self.xpos, self.body, self.masses, self.mass, self.directions, self.tail, self.settings,
-            self.kind, self.steps, self.limit, self.before, obs, info["bc"], info["fitness"], escaped,
-            reward, terminated, truncated,
-        )  # fmt: skip
+        return _after_step(worlds, slots)
+
+
+def typed(arrays: list[np.ndarray]):  # noqa: ANN201 - numba's typed List
+    """``arrays`` flattened (views of the same memory) in a numba typed list."""
+    from numba.typed import List
+
+    out = List()
+    for array in arrays:
+        out.append(flat(array))
+    return out

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numba
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -53,3 +55,27 @@ class ObsNormalizer:
             state["sumsq"].clone(),
             state["count"].clone(),
         )
+
+
+@numba.njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def normalize_rows(obs: np.ndarray, mean: np.ndarray, std: np.ndarray, clip: float, out: np.ndarray) -> bool:
+    """out = clamp((obs − mean) / std, −clip, clip), NaN → 0, for every row of obs (K, dim); returns
+    whether every entry of obs is finite (the rollout loop's one pass over a step's observations).
+
+    ``mean``, ``std``, ``clip`` and ``out`` are in the dtype obs and the statistics promote to, so the result
+    is ``ObsNormalizer.normalize``'s, bit for bit, where that has no NaN (each entry's subtraction and
+    division are IEEE operations in that dtype)."""
+    finite, zero = True, out.dtype.type(0)
+    for k in range(obs.shape[0]):
+        for i in range(obs.shape[1]):
+            o = obs[k, i]
+            finite &= np.isfinite(o)
+            v = (o - mean[i]) / std[i]
+            if v != v:
+                v = zero
+            elif v > clip:
+                v = clip
+            elif v < -clip:
+                v = -clip
+            out[k, i] = v
+    return finite

@@ -9,7 +9,6 @@ its observation sums are returned per job.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -20,6 +19,7 @@ from torchrl.envs import EnvBase
 
 from qe import stopping
 
+from .obs_norm import normalize_rows
 from .policy import MLPPolicy
 from .records import EMPTY, EpisodeError, Evaluation, Jobs, SlotError
 
@@ -192,15 +192,15 @@ class EpisodeStream:
         return self.result()
 
     def loop(self) -> None:
-        """Step the K slots until the work runs out: record, normalise, act, step; at the steps where
-        episodes end, keep their results and refill their slots."""
-        k, forward, max_steps, obs_clip = self.k, self.forward, self.max_steps, self.obs_clip
+        """Step the K slots until the work runs out: record, act, step, normalise the new observations; at
+        the steps where episodes end, keep their results and refill their slots."""
+        k, forward, max_steps = self.k, self.forward, self.max_steps
         active, slot_start = self.active, self.slot_start
         obs_sum, obs_sumsq = self.obs_sum.numpy(), self.obs_sumsq.numpy()  # views: fill() zeroes rows
         td = self.reset(np.flatnonzero(active), None)
         obs, obs_np, _ = self.read(td)
-        norm, norm_np, mean_np, std_np, stats_ok = self.normaliser(obs)
-        finite_obs = False  # the observations are known to be finite
+        norm, norm_np, mean_np, std_np, clip = self.normaliser(obs)
+        normalize_rows(obs_np, mean_np, std_np, clip, norm_np)
         action, action_key = forward.actions.view(*self.env.batch_size, -1), self.env.action_key
         deadline = self.t + max_steps
         armed = None  # the state TensorDict that already holds the action buffer
@@ -211,12 +211,6 @@ class EpisodeStream:
                 o = obs_np[rows].astype(np.float64)
                 obs_sum[rows] += o
                 obs_sumsq[rows] += o * o
-            np.subtract(obs_np, mean_np, out=norm_np)
-            np.divide(norm_np, std_np, out=norm_np)
-            np.minimum(norm_np, obs_clip, out=norm_np)
-            np.maximum(norm_np, -obs_clip, out=norm_np)
-            if not (finite_obs and stats_ok) and not math.isfinite(norm_np.sum()):
-                norm_np[np.isnan(norm_np)] = 0.0
             if norm is None:  # normalised straight into the policy's input buffer
                 forward.step()
             else:
@@ -228,7 +222,7 @@ class EpisodeStream:
             nxt = td = self.step_env(td)
             self.t += 1
             obs, obs_np, done_np = self.read(nxt)
-            finite_obs = math.isfinite(obs_np.sum())
+            finite_obs = normalize_rows(obs_np, mean_np, std_np, clip, norm_np)
             if self.t < deadline and finite_obs:
                 if not (done_np.any() if self.n_active == k else (done_np & active).any()):
                     continue
@@ -241,22 +235,20 @@ class EpisodeStream:
             if len(refilled):
                 td = self.reset(refilled, nxt)
                 obs, obs_np, _ = self.read(td)
-                finite_obs = False
+                normalize_rows(obs_np, mean_np, std_np, clip, norm_np)
 
     def normaliser(self, obs: Tensor) -> tuple:
-        """Where the loop writes (obs − mean) / std clipped, NaN → 0: in numpy ufuncs on views (lighter
-        than torch's ops per step), in the promoted dtype as torch computes it (the same bits), straight
-        into the policy's input buffer where the dtypes agree (then the tensor ``norm`` is None). With
-        finite statistics and std > 0, finite observations normalise to finite values (``stats_ok``), so
-        the NaN test of the normalised ones runs only where the observations were not seen to be finite.
-        Returns (norm, its numpy view, mean, std, stats_ok)."""
+        """Where the loop writes (obs − mean) / std clipped, NaN → 0 (``normalize_rows``, one compiled pass
+        that also tells whether the observations are finite): in the dtype torch promotes obs and the
+        statistics to (the same bits as its ops), straight into the policy's input buffer where that is
+        the policy's dtype (then the tensor ``norm`` is None). Returns (norm, its numpy view, mean, std,
+        clip), the last three in that dtype."""
         dtype = torch.promote_types(obs.dtype, self.obs_mean.dtype)
         into_policy = dtype == self.forward.actions.dtype
         norm = None if into_policy else torch.empty(self.k, self.policy.obs_dim, dtype=dtype)
         norm_np = self.forward.input if into_policy else norm.numpy()
         mean_np, std_np = self.obs_mean.to(dtype).numpy(), self.obs_std.to(dtype).numpy()
-        stats_ok = bool(np.isfinite(mean_np).all() and np.isfinite(std_np).all() and (std_np > 0).all())
-        return norm, norm_np, mean_np, std_np, stats_ok
+        return norm, norm_np, mean_np, std_np, norm_np.dtype.type(self.obs_clip)
 
     def end_episodes(
         self, done_np: np.ndarray, obs_np: np.ndarray, state: TensorDictBase

@@ -1,6 +1,8 @@
+import numpy as np
+import pytest
 import torch
 
-from qe.evaluation.obs_norm import ObsNormalizer
+from qe.evaluation.obs_norm import ObsNormalizer, normalize_rows
 from tests.builders import OBS_NORM
 
 
@@ -28,3 +30,27 @@ def test_state_round_trip():
     m = ObsNormalizer(2, **OBS_NORM)
     m.load_state_dict(n.state_dict())
     assert torch.equal(m.mean, n.mean) and torch.equal(m.std, n.std)
+
+
+@pytest.mark.parametrize("obs_dtype", [torch.float32, torch.float64])
+def test_the_loops_compiled_pass_equals_normalize_bit_for_bit_with_nan_to_zero(obs_dtype):
+    """normalize_rows against ObsNormalizer.normalize in the promoted dtype (float32 statistics): the same
+    bits over values inside and far outside the clip, infinities clipped, NaN made 0, the flag false
+    exactly when an entry is not finite."""
+    n = ObsNormalizer(6, clip=5.0, min_var=1e-2)
+    x = torch.randn(500, 6, dtype=torch.float64) * 3.0 + 1.0
+    n.increment(x.sum(0), (x * x).sum(0), x.shape[0])
+    mean, std = n.frozen()
+    obs = (torch.randn(7, 6, generator=torch.Generator().manual_seed(0)) * 40.0).to(obs_dtype)
+    dtype = torch.promote_types(obs_dtype, mean.dtype)
+    out = np.zeros((7, 6), torch.empty(0, dtype=dtype).numpy().dtype)
+    args = (mean.to(dtype).numpy(), std.to(dtype).numpy(), out.dtype.type(n.clip), out)
+    assert normalize_rows(obs.numpy(), *args)
+    assert torch.equal(torch.from_numpy(out), n.normalize(obs, mean, std))
+    assert (out == 5.0).any() and (out == -5.0).any() and (np.abs(out) < 5.0).any()
+    obs[1, 2], obs[3, 0], obs[4, 4] = float("nan"), float("inf"), -float("inf")
+    assert not normalize_rows(obs.numpy(), *args)
+    expected = n.normalize(obs, mean, std)
+    expected[1, 2] = 0.0
+    assert torch.equal(torch.from_numpy(out), expected)
+    assert out[3, 0] == 5.0 and out[4, 4] == -5.0

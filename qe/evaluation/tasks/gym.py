@@ -88,7 +88,6 @@ class BatchedGymEnv(EnvBase):
         example, self.geometry = _probe(env_id, info_keys, kwargs, outcome)
         self.envs = [make(env_id, outcome, {**kwargs, "disable_env_checker": True}) for _ in range(num_envs)]
         self.info_keys = tuple(info_keys)
-        self.batch = batched_stepper(self.envs, self.info_keys)
         n, space = num_envs, self.envs[0].observation_space
         obs = Composite(observation=Unbounded(shape=(n, *space.shape)), shape=(n,))
         for key, value in example.items():
@@ -122,6 +121,9 @@ class BatchedGymEnv(EnvBase):
         self._outputs = TensorDict._new_unsafe(
             {key: torch.from_numpy(value) for key, value in views.items()}, batch_size=self.batch_size
         )
+        self.batch = batched_stepper(self.envs, self.info_keys)
+        if self.batch is not None:
+            self.batch.bind(self._obs, self._info, self._reward, self._terminated, self._truncated)
 
     def _record(self, i: int, obs, info: dict) -> None:
         self._obs[i] = obs
@@ -173,8 +175,7 @@ class BatchedGymEnv(EnvBase):
             self._action, self._action_np = action, action.numpy()
         actions, ended = self._action_np, False
         if self.batch is not None:
-            args = (self._obs, self._info, self._reward, self._terminated, self._truncated)
-            if self.batch.step(actions, self._running_slots, *args):
+            if self.batch.step(actions, self._running_slots):
                 self._update_done()
             return self._outputs if self.reuse_outputs else self._state(reward=True)
         for i in self._running:
@@ -204,7 +205,8 @@ def batched_stepper(copies: list[gym.Env], info_keys: Sequence[str]):  # noqa: A
     """The envs' own way to step all of them as one, where their task offers it (a ``batched(copies,
     info_keys)`` class method on a layer of the first env, such as ``envs.mujoco.MujocoTask``'s, that
     returns None where it cannot take these envs); None steps them one by one. Such a stepper has
-    ``reset(slot)`` and ``step(actions, slots, obs, info, reward, terminated, truncated) -> ended``."""
+    ``bind(obs, info, reward, terminated, truncated)`` (the buffers every step writes, given once),
+    ``reset(slot)`` and ``step(actions, slots) -> ended``."""
     layer = copies[0]
     while True:
         batched = getattr(type(layer), "batched", None)
