@@ -60,7 +60,8 @@ def ours_rate(args) -> float:
     overrides = [
         "objective=es", "env=ant", f"workers={args.workers}", f"population={args.population}",
         f"generations={args.generations}", "center_episodes=1", "progress=false", "output.histogram=false",
-        "sigma=0.02", f"env.task.max_steps={args.steps}", "+env.task.make_env.terminate_on_fall=false",
+        "logger=local", "sigma=0.02", f"env.task.max_steps={args.steps}",
+        "+env.task.make_env.terminate_on_fall=false",
     ]  # fmt: skip
     with initialize_config_module("conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)

@@ -3,7 +3,8 @@
 In one run, for each robot (the PyBullet Ant and Humanoid; ``--robots mujoco_ant,mujoco_humanoid`` for
 gymnasium's MuJoCo ones, or any mix): (1) real training generations of ES (episodes of ``--steps``, 1000 by
 default, falls not ending them, so the work is fixed; ``--episodes`` per worker) with 1 and 2 workers, as
-env-steps/s over the generations after the first (the first, a process's warm-up, is not timed), the slot
+env-steps/s over the generations after the first (the first, a process's warm-up, is not timed; each
+generation's record included: metrics, population snapshot and checkpoint, the local logger), the slot
 count K chosen by ``batch_size: auto`` (or ``--batch``), and the 2-worker runs' ``eval_balance`` (mean busy /
 longest busy rank: what waiting for the last rank leaves); (2) the bare physics loop of the same robot on as
 many cores, one process per core (the PyBullet robots' own ``env.step``; for the MuJoCo robots bare
@@ -179,7 +180,7 @@ def training_rate(
     overrides = [
         "objective=es", f"env={robot}", f"workers={workers}", f"population={population}",
         f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
-        f"env.task.batch_size={batch}", *no_falls, f"env.task.max_steps={steps}", *extra,
+        "logger=local", f"env.task.batch_size={batch}", *no_falls, f"env.task.max_steps={steps}", *extra,
     ]  # fmt: skip
     with initialize_config_module("conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)

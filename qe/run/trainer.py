@@ -28,8 +28,10 @@ from .figures import final_position_histogram
 from .outputs import FORMAT, RunOutputs, check_format
 
 # The metrics row's entries measured on the clock (they differ between runs of the same seeds):
-# ``eval_balance`` is the mean over ranks of their busy seconds in the generation's evaluation over the
-# longest's (1 with one rank; the generation waits for the last rank, so 1 − it is the tail's idle share).
+# ``wall_s`` sums each generation's seconds since the row before it, its record (metrics, checkpoint,
+# logger) included, from each process's first generation on (not its start-up); ``eval_balance`` is the
+# mean over ranks of their busy seconds in the generation's evaluation over the longest's (1 with one
+# rank; the generation waits for the last rank, so 1 − it is the tail's idle share).
 TIMING_KEYS = ("wall_s", "steps_per_s", "eval_balance")
 
 
@@ -122,6 +124,7 @@ class Trainer:
         self.generation = 0
         self.env_steps = 0
         self.wall_s = 0.0
+        self._last_row: float | None = None  # perf_counter at this process's last metrics row
         self.rows: list[dict] = []  # every generation's metrics row so far
         self.last: Evaluation | None = None
         self._measured_steps = 0  # env steps of the centre measurements since the last row
@@ -150,7 +153,10 @@ class Trainer:
 
     def step(self) -> dict:
         """One generation; returns its metrics row."""
-        g, t0 = self.generation, time.perf_counter()
+        g = self.generation
+        # From the last row on (its record included: the other ranks start this generation meanwhile),
+        # or from here in a process's first generation.
+        t0 = self._last_row if self._last_row is not None else time.perf_counter()
         offspring = self.strategy.ask(g)
         evaluation, center = self.evaluator.generation(offspring)
         balance = self.evaluator.balance  # of the offspring's evaluation, before any centre is measured
@@ -164,7 +170,8 @@ class Trainer:
         gen.gradient = self.strategy.tell(offspring, gen.utilities)
         for part in self.parts:
             part.update(gen)
-        dt = time.perf_counter() - t0
+        self._last_row = time.perf_counter()
+        dt = self._last_row - t0
         steps, self._measured_steps = evaluation.steps + self._measured_steps, 0
         self.env_steps += steps
         self.wall_s += dt

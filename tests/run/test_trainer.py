@@ -3,6 +3,7 @@ checkpoint is composed of its parts' states, a resume restores every part, and a
 or method is refused."""
 
 import copy
+import time
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from qe.algorithm.rankers import ScalarRanker, WeightedRanker
 from qe.algorithm.selection import Selection
 from qe.evaluation.records import Evaluation
 from qe.evaluation.tasks import FunctionTask
+from qe.parts import Part
 from qe.run.config import ConfigError
 from qe.run.launch import train
 from qe.run.outputs import RunOutputs
@@ -65,6 +67,27 @@ def test_a_trainer_built_from_parts_runs_its_loop_and_ascends():
     assert rows[-1]["fitness_mean"] > rows[0]["fitness_mean"]  # sphere: towards θ = 1
     assert rows[-1]["env_steps"] == 0 and rows[-1]["invalid_episodes"] == 0  # a function task: no env steps
     assert trainer.outputs is None and trainer.state_dict()["generation"] == 4
+
+
+class SlowRecord(Part):
+    """A logger whose ``update`` (a generation's record, on the main rank) takes ``seconds``."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+
+    def update(self, gen) -> None:
+        time.sleep(self.seconds)
+
+
+def test_wall_time_counts_each_generations_record_so_a_rank_ahead_cannot_hide_it():
+    # With several workers the other ranks start the next generation while the main rank records this
+    # one (metrics, checkpoint, logger): a clock that skipped the record would show them working for free.
+    trainer = direct_trainer(generations=3)
+    trainer.logger = SlowRecord(0.5)
+    trainer.start()
+    rows = trainer.run()
+    assert all(b["wall_s"] - a["wall_s"] >= 0.5 for a, b in zip(rows, rows[1:], strict=False))
+    assert rows[0]["wall_s"] < 0.5  # the first generation of a process: no record before it
 
 
 def test_the_same_loop_runs_a_meta_population_and_measures_each_centre_once():
@@ -164,8 +187,8 @@ def test_a_resume_of_another_seed_or_method_is_refused(compose_cfg, tmp_path, ov
     assert RunOutputs(tmp_path).read_metrics() == before
 
 
-def test_a_refused_resume_is_one_line_and_exit_2(tmp_path):
-    assert run_cli("objective=es", *POINT_FAST, "generations=1", f"hydra.run.dir={tmp_path}").returncode == 0
+def test_a_refused_resume_is_one_line_and_exit_2(compose_cfg, tmp_path):
+    train(compose_cfg("objective=es", *POINT_FAST, "generations=1"), str(tmp_path))
     out = run_cli("objective=es", *POINT_FAST, "generations=2", "seed=5", f"hydra.run.dir={tmp_path}")
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
     assert "holds another run (seed 0 there, 5 here)" in out.stderr
