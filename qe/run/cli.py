@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from qe import __version__, stopping
 
 from . import portable, workers
-from .config import ConfigError, check_group_choices
+from .config import ConfigError, check_group_choices, check_top_level
 from .workers import resolve_workers
 
 OmegaConf.register_new_resolver("qe_version", lambda: __version__, replace=True)  # for --help's header
@@ -46,6 +46,11 @@ def concurrent_jobs() -> int:
 
 @hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
+    try:
+        check_top_level(cfg)  # a mistyped key is refused before the run's modules load (below)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
     with contextlib.suppress(ValueError, TypeError):  # a bad value: train() refuses it in one line
         if resolve_workers(cfg.workers, concurrent_jobs()) > 1 and "WORLD_SIZE" not in os.environ:
             workers.prestart()  # its workers' modules load beside this process's, on another core

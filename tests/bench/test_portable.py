@@ -10,6 +10,7 @@ from qe.run.portable import cpu_flags
 pytestmark = pytest.mark.skipif(not {"avx2", "fma"} <= cpu_flags(), reason="portable=true needs AVX2 and FMA")
 
 
+@pytest.mark.slow  # a whole benchmark run; measuring the figures runs it too
 def test_portable_benchmark_times_both_kernels_and_checks_the_bits(capsys):
     results = bench_portable(["--generations", "2", "--rounds", "1", "--envs", "deceptive_point"])
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == results

@@ -8,6 +8,7 @@ import pytest
 from tests.bench.rates import assert_ratio_of_rounded_rates
 
 
+@pytest.mark.slow  # a whole benchmark run; measuring the figures runs it too
 def test_throughput_benchmark_reports_every_figure(capsys):
     from qe.bench.throughput import main as bench_throughput
 

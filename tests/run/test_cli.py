@@ -2,6 +2,8 @@
 
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -10,7 +12,7 @@ import torch
 from qe.run.launch import train
 from qe.run.trainer import TIMING_KEYS
 from qe.seeding import INIT_STREAM, generator
-from tests.conftest import FAST, OTHER_METHODS, POINT_ENVS, POINT_FAST, run_cli
+from tests.conftest import FAST, OTHER_METHODS, POINT_ENVS, POINT_FAST, ROOT, run_cli
 
 REQUIRED = {
     "generation",
@@ -153,3 +155,19 @@ def test_bad_config_is_one_line_and_exit_2(tmp_path, override, message):
     assert message in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
     assert not (tmp_path / "bad" / "metrics.jsonl").exists()
+
+
+def test_an_unknown_top_level_key_is_refused_before_the_runs_modules_load(tmp_path):
+    code = (
+        "import sys\n"
+        "from qe.run import cli\n"
+        f"sys.argv = ['train.py', '+foo=1', 'hydra.run.dir={tmp_path / 'bad'}']\n"
+        "try:\n"
+        "    cli.main()\n"
+        "except SystemExit as stop:\n"
+        "    print(stop.code, sorted(m for m in ('torch', 'torchrl', 'ribs') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.stdout.split("\n")[-2] == "2 []", (out.stdout, out.stderr)
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("error: unknown config key 'foo'; the keys here: ['center_episodes',")

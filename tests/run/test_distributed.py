@@ -15,6 +15,7 @@ from torch.distributed import TCPStore
 
 from qe.evaluation.work import LocalWork, StoreWork
 from qe.run.distributed import DistContext, main_store
+from qe.run.launch import train
 from qe.run.outputs import RunOutputs
 from qe.run.trainer import TIMING_KEYS
 from tests.conftest import FAST, ROOT, run_cli
@@ -76,11 +77,10 @@ def test_all_gather_returns_every_rank_object_and_counts_the_padded_bytes():
         assert sent == 8 + longest  # its length and its padded bytes, to the one other rank
 
 
-def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
+def test_one_and_two_workers_give_the_same_run_on_the_point_robot(compose_cfg, tmp_path):
     args = [*FAST, "objective=quality_evolvability", "population=100", "generations=4"]
     for w in (1, 2):
-        out = run_cli(*args, f"workers={w}", f"hydra.run.dir={tmp_path / f'w{w}'}")
-        assert out.returncode == 0, out.stderr
+        train(compose_cfg(*args, f"workers={w}"), str(tmp_path / f"w{w}"))
     (m1, c1), (m2, c2) = outcome(tmp_path / "w1"), outcome(tmp_path / "w2")
     assert m1 == m2 and torch.equal(c1, c2)
     balance = {w: [r["eval_balance"] for r in RunOutputs(tmp_path / f"w{w}").read_metrics()] for w in (1, 2)}
@@ -88,7 +88,7 @@ def test_one_and_two_workers_give_the_same_run_on_the_point_robot(tmp_path):
     assert len(balance[2]) == 4 and all(0 < b <= 1 for b in balance[2])  # mean busy / longest busy
 
 
-def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path):
+def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(compose_cfg, tmp_path):
     # 12 Humanoid episodes of different lengths through K slots per worker: slots refill as robots fall,
     # and which world runs which episode changes with the workers and with K (the Humanoid is where a
     # world's history once changed an episode; tests/test_rollout.py checks K on the Ant too).
@@ -104,8 +104,7 @@ def test_neither_the_split_nor_the_slot_count_changes_a_robot_run(tmp_path):
     runs = {(1, 3): None, (2, 1): None, (2, 4): None}
     for w, k in runs:
         run_dir = tmp_path / f"w{w}k{k}"
-        out = run_cli(*args, f"workers={w}", f"env.task.batch_size={k}", f"hydra.run.dir={run_dir}")
-        assert out.returncode == 0, out.stderr
+        train(compose_cfg(*args, f"workers={w}", f"env.task.batch_size={k}"), str(run_dir))
         runs[w, k] = outcome(run_dir)
     (m1, c1), *others = runs.values()
     assert all(m == m1 and torch.equal(c, c1) for m, c in others)

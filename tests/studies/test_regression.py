@@ -4,7 +4,8 @@ In the study (the configs' robot, ``soft_reversing_unicycle``; the paper-proport
 σ 0.02, 200 generations, seeds 0–9), ES stayed pinned at the front wall in every seed (never more than
 0.1% of a generation past it), while QE-ES got a majority past the wall in every seed, in 6 of them
 within 20 generations. The check reruns the first 30 generations of seeds 0–2 (one worker, one wave of
-1,005 robots), one test per seed so that the suite's processes share them, with ``portable=true``: the
+1,005 robots), one test per seed so that the suite's processes share them (CI runs seed 0; ``-m slow``
+all three), with ``portable=true``: the
 AVX2 kernels, so the same numbers on any x86-64 machine with AVX2 (the study ran with one machine's
 native kernels). Measured at generation 29 under ``portable=true`` (on an AMD EPYC without AVX-512), with
 the compiled world and policies (numba: the C library's cos and sin, sums in input order, Eigen's
@@ -48,7 +49,9 @@ def run(tmp_path, objective, seed, generations):
 
 
 @pytest.mark.regression
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize(
+    "seed", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)]
+)
 def test_es_stays_pinned_at_the_wall_while_qe_es_gets_out(tmp_path, seed):
     es = run(tmp_path, "es", seed, 30)
     qe = run(tmp_path, "quality_evolvability", seed, 30)
