@@ -50,6 +50,7 @@ nav:
       - The trap-size law: studies/trap-size-law.md
       - Novelty beside evolvability: studies/novelty.md
       - Why QE-ES falls back: studies/fall-back.md
+      - "Why QE-ES falls back: the history": studies/fall-back-history.md
       - The MuJoCo robots: studies/mujoco.md
       - An archive of policies (ME-ES): studies/map-elites.md
       - A pre-registered replication: studies/replication.md

@@ -5,42 +5,38 @@ PyBullet robots (the paper's tasks, ``envs.bullet``): ``qe/Ant-v0``, ``qe/Humano
 MuJoCo robots (gymnasium's ``Ant-v5`` and ``Humanoid-v5`` with the same semantics, ``envs.mujoco``; the
 ``[mujoco]`` extra): ``qe/MujocoAnt-v0``, ``qe/MujocoHumanoid-v0``, ``qe/DirectionalMujocoAnt-v0``,
 ``qe/DirectionalMujocoHumanoid-v0``, ``qe/DeceptiveMujocoHumanoid-v0``, ``qe/MujocoAntMaze-v0``.
-Point robots (fast, vectorised): ``PointEnv`` (TorchRL, a batch of robots) and gymnasium ids
-``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``: the robot as the project's configs
-set it (``conf/base/point.yaml``, the trap of ``conf/env/deceptive_point.yaml``), read from them.
+Point robots (fast, vectorised, ``envs.point``): ``PointEnv`` (TorchRL, a batch of robots) and gymnasium ids
+``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``: the robot of ``PointWorld``'s defaults
+(the configs' robot), the last in ``PAPER_TRAP``. Nothing here reads a config file.
 """
 
-from importlib.resources import files
+import inspect
 
 from gymnasium.envs.registration import register, registry
-from omegaconf import OmegaConf
 
-from .point import PointEnv, PointGymEnv, PointWorld, Trap, TrapShape
+from .point import PAPER_TRAP, PointEnv, PointGymEnv, PointWorld, Trap, TrapShape
 
 
 def point_robot(**overrides) -> dict:
-    """The point robot's settings as ``conf/base/point.yaml`` sets them, with ``overrides``.
+    """The point robot's settings: ``PointWorld``'s defaults (the configs' robot), with ``overrides``.
 
     Args:
-        **overrides (Any): settings that replace the file's (``directional=True``, ``trap=...``).
+        **overrides (Any): settings that replace the defaults (``directional=True``, ``trap=...``).
 
     Returns:
-        ``PointGymEnv``'s keyword arguments.
+        ``PointGymEnv``'s keyword arguments, every one of ``PointWorld``'s.
     """
-    node = OmegaConf.create(files("conf").joinpath("base", "point.yaml").read_text()).task.make_env
-    settings = {k: v for k, v in OmegaConf.to_container(node).items() if not k.startswith("_")}
-    return {**settings, **overrides}
+    parameters = inspect.signature(PointWorld).parameters.values()
+    return {**{p.name: p.default for p in parameters}, **overrides}
 
 
 def paper_trap() -> TrapShape:
-    """The trap of ``conf/env/deceptive_point.yaml``: the paper's proportions.
+    """The paper's trap, ``PAPER_TRAP``.
 
     Returns:
         The trap's shape.
     """
-    node = OmegaConf.create(files("conf").joinpath("env", "deceptive_point.yaml").read_text())
-    trap = OmegaConf.to_container(node.task.make_env.trap)
-    return TrapShape(**{k: v for k, v in trap.items() if not k.startswith("_")})
+    return PAPER_TRAP
 
 
 _POINT = "envs.point:PointGymEnv"
@@ -86,6 +82,7 @@ __all__ = [
     "registry_kwargs",
     "point_robot",
     "paper_trap",
+    "PAPER_TRAP",
     "PointEnv",
     "PointGymEnv",
     "PointWorld",

@@ -44,7 +44,7 @@ class EntropyEvolvability(Objective):
         bandwidth: the kernel's bandwidth h, above 0 (on ranks in [−0.5, 0.5]).
     """
 
-    def __init__(self, bandwidth: float) -> None:
+    def __init__(self, bandwidth: float = 1.0) -> None:
         self.bandwidth = checks.real("bandwidth", bandwidth, low=0.0, strict=True)
 
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:

@@ -41,7 +41,7 @@ class Novelty(Objective):
         distance: ``plain`` or ``squared``.
     """
 
-    def __init__(self, k: int, archive_add: str, distance: str) -> None:
+    def __init__(self, k: int = 10, archive_add: str = "center", distance: str = "plain") -> None:
         self.k = checks.integer("k", k, low=1)
         self.archive_add = checks.choice("archive_add", archive_add, ARCHIVE_RULES)
         self.distance = checks.choice("distance", distance, DISTANCES)

@@ -22,7 +22,7 @@ class VarianceEvolvability(Objective):
             BC itself.
     """
 
-    def __init__(self, centered_bc_ranks: bool) -> None:
+    def __init__(self, centered_bc_ranks: bool = False) -> None:
         self.centered_bc_ranks = checks.boolean("centered_bc_ranks", centered_bc_ranks)
 
     def __call__(self, *, fitness: Tensor, bc: Tensor, **extras: Tensor) -> Tensor:

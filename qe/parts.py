@@ -6,7 +6,7 @@ it (``load_state_dict``), and the trainer's checkpoint is composed of the parts'
 the same hooks on every part, all no-ops here, so a part overrides only those it needs:
 
 - ``start(run)``: once per process, before its first generation (after ``load_state_dict`` on resume);
-  ``run`` says where the run is and offers ``run.measure``, the centre episodes of a policy.
+  ``run`` says where the run is.
 - ``observe(center, generation)``: a policy's centre episodes, when that policy is first measured and
   before any of its offspring are scored (a novelty archive takes the policy's BC here).
 - ``update(gen)``: after generation ``gen.index``'s ``tell``, with everything the generation produced; the
@@ -17,7 +17,6 @@ the same hooks on every part, all no-ops here, so a part overrides only those it
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -37,16 +36,12 @@ class Run:
         dir: the run directory; None for a run that writes nothing.
         config: the run's resolved config, as a plain dict.
         is_main: whether this process writes the outputs (rank 0).
-        measure: ``measure(centre, seed, generation, episodes, tag)``: the noiseless episodes of a centre (a
-            (D,) parameter vector), seeded as that generation's, shown to every part (``observe``).
         geometry: what the task draws on plots (``Task.geometry``); None where it draws nothing.
     """
 
     dir: Path | None  # the run directory (None: a run that writes nothing)
     config: dict  # the resolved config
     is_main: bool  # this process writes the outputs (rank 0)
-    measure: Callable[[Tensor, int, int, int, str], Evaluation]  # (centre, seed, generation, episodes,
-    # tag): the centre's noiseless episodes, seeded as that generation's, shown to every part
     geometry: dict | None = None  # what the task draws on plots (``Task.geometry``)
 
 

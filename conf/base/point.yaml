@@ -1,5 +1,5 @@
 # Shared by the point-robot envs (env/point.yaml and the others): a unicycle that starts at rest facing +x
-# (envs/point.py), 500 robots stepped together per worker behind one TorchRL env.
+# (envs/point/), 500 robots stepped together per worker behind one TorchRL env.
 defaults:
   - /archive@archive: grid   # the archive over the BC (conf/archive/: grid or cvt)
   - _self_

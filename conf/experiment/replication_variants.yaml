@@ -1,6 +1,6 @@
 # @package _global_
 # The replication's sensitivity arms (docs/studies/replication.md, pre-registered): ES and QE-ES on every
-# other robot the code offers (envs/point.py), at the paper's trap, P = 1,000, 200 generations, σ 0.02,
+# other robot the code offers (envs/point/dynamics.py), at the paper's trap, P = 1,000, 200 generations, σ 0.02,
 # fresh seeds 1000–1009. The configs' robot (soft_reversing_unicycle) is the main arms' seeds 1000–1009,
 # not run again. 80 runs, with
 #   python train.py -m +experiment=replication_variants hydra/launcher=joblib hydra.launcher.n_jobs=2 hydra.sweep.dir=multirun/replication_variants

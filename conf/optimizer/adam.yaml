@@ -1,5 +1,7 @@
-# torch Adam on −g with coupled L2 (the decay is added to the gradient before the moments).
-_target_: torch.optim.Adam
+# The paper's Adam on −g with coupled L2 (the decay is added to the gradient before the moments): torch's
+# Adam with the paper's values, which are the signature's defaults (qe.algorithm.es.adam); named here so
+# that a sweep can set them (optimizer.lr=...).
+_target_: qe.algorithm.es.adam
 _partial_: true
 lr: 0.01
 betas: [0.9, 0.999]

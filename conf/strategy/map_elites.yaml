@@ -2,9 +2,6 @@
 # mutation is `steps_per_parent` ES generations from an elite with a fresh optimizer; only each new centre
 # is measured (`center_episodes`), joins the novelty archive and is offered to the grid. The defaults are
 # ME-ES's code's; each switch below names QDax's choice beside it (docs/how-to/map-elites.md).
-defaults:
-  - es
-  - _self_
 _target_: qe.algorithm.map_elites.MapElitesES
 archive: ${env.archive}       # the task's grid: conf/env/<task>.yaml (a pyribs GridArchive or CVTArchive)
 novelty: novelty              # the method's objective whose archive holds every measured centre's BC

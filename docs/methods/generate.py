@@ -20,6 +20,7 @@ from pathlib import Path
 from hydra import compose, initialize_config_module
 from omegaconf import DictConfig, OmegaConf
 
+from qe.run.build import SAMPLING_KEYS
 from qe.run.config import group_options
 
 from .texts import METHODS, PAPERS, REPLICATION, SUPPORTING, Method
@@ -216,7 +217,8 @@ def parts_table(cfg: DictConfig) -> str:
     raw = OmegaConf.to_container(cfg.strategy, resolve=False)
     own = {k: v for k, v in raw.items() if not (isinstance(v, str) and v.startswith("${"))}
     given = [k for k, v in raw.items() if isinstance(v, str) and v.startswith("${")]
-    given_text = "; from the run: " + ", ".join(f"`{k}`" for k in given) if given else ""
+    given = [*given, *(f"{k}" for k in SAMPLING_KEYS)]  # its Sampling, built once from the run's keys
+    given_text = "; from the run: " + ", ".join(f"`{k}`" for k in given)
     rows.append(f"| strategy (`strategy=...`, chosen by the method) | `{raw['_target_']}` | "
                 f"{settings('strategy', own)}{given_text} |")  # fmt: skip
     if ranked:

@@ -121,7 +121,7 @@ PAPER_STUDY = "[The paper's experiments](../studies/paper.md)"
 ANT_STUDY = "[The paper's experiments](../studies/paper.md#the-ant-es-e-es-qe-es-three-tasks-5-seeds)"
 TRAP_STUDY = "[the trap-size law](../studies/trap-size-law.md"
 TRAP_STUDY_START = "[The trap-size law](../studies/trap-size-law.md"  # opening a sentence
-SOFT = "[Why QE-ES falls back](../studies/fall-back.md#the-configs-robot-moves-to-the-soft-one)"
+SOFT = "[Why QE-ES falls back](../studies/fall-back.md#the-result-on-the-configs-robot)"
 ME_STUDY = (
     "[An archive of policies](../studies/map-elites.md#the-deceptive-point-robot-7-methods-2-traps-10-seeds)"
 )

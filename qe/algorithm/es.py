@@ -7,7 +7,7 @@ g = (1/(P σ)) Σ_i u_i s_i ε_i is the ascent direction; the optimizer (Adam) m
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 from torch import Tensor
@@ -22,14 +22,90 @@ MakeOptimizer = Callable[[list[Tensor]], torch.optim.Optimizer]
 InitParams = Callable[[torch.Generator], Tensor]
 
 
+def adam(
+    params: list[Tensor],
+    lr: float = 0.01,
+    betas: tuple[float, float] = (0.9, 0.999),
+    eps: float = 1e-8,
+    weight_decay: float = 0.005,
+) -> torch.optim.Adam:
+    """The paper's optimizer of the centre: Adam on −g with coupled L2 weight decay (torch's ``Adam``,
+    whose own defaults are lr 0.001 and no decay).
+
+    Args:
+        params: the tensors it steps (the centre).
+        lr: the learning rate (the paper's 0.01).
+        betas: Adam's β₁, β₂.
+        eps: Adam's ε.
+        weight_decay: the L2 coefficient, added to the gradient (the paper's 0.005).
+
+    Returns:
+        The optimizer.
+    """
+    return torch.optim.Adam(params, lr=lr, betas=tuple(betas), eps=eps, weight_decay=weight_decay)
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How every ES strategy draws a generation's offspring, built once and shared: P offspring
+    θ_i = μ + σ s_i ε_i with ε_i read from ``noise``, drawn for (``seed``, generation), and the noiseless
+    episodes that measure a centre. The defaults are the paper's (P = 10,000, σ = 0.02, mirrored).
+
+    Args:
+        population: the number of offspring P, at least 2 (even when mirrored).
+        sigma: the noise's standard deviation σ, above 0.
+        mirrored: whether the offspring are P/2 noise vectors and their negatives.
+        center_episodes: the noiseless episodes that measure a centre, at least 1.
+        seed: the run's seed, an integer of 64 bits: θ_0, the offspring drawn, every episode.
+        noise: the noise table; None: the paper's (``NoiseTable()``, 10⁷ values, 40 MB).
+
+    Raises:
+        ValueError: a setting that is not allowed, named (``check_sampling``).
+    """
+
+    population: int = 10_000
+    sigma: float = 0.02
+    mirrored: bool = True
+    center_episodes: int = 5
+    seed: int = 0
+    noise: NoiseTable | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        check_sampling(self.population, self.sigma, self.mirrored, self.center_episodes, self.seed)
+        object.__setattr__(self, "sigma", float(self.sigma))
+        if self.noise is None:
+            object.__setattr__(self, "noise", NoiseTable())
+
+    def sample(self, center: Tensor, generation: int) -> Offspring:
+        """The offspring of ``center`` for generation ``generation`` (``sample``).
+
+        Args:
+            center: the centre μ, a (D,) tensor (copied into the offspring).
+            generation: the generation's number.
+
+        Returns:
+            The offspring.
+        """
+        return sample(center, self.noise, self.population, self.sigma, self.mirrored, self.seed, generation)
+
+    def measurement(self, center: Tensor, generation: int, tag: str) -> Measurement:
+        """``center_episodes`` noiseless episodes of ``center``, seeded as ``generation``'s centre episodes.
+
+        Args:
+            center: the centre, a (D,) tensor (copied).
+            generation: the generation whose centre-episode seeds are used.
+            tag: names the evaluation (``Measurement.tag``).
+
+        Returns:
+            The measurement to ask for.
+        """
+        return Measurement(center.detach().clone(), self.seed, generation, self.center_episodes, tag)
+
+
 @dataclass
 class Offspring:
-    """One generation's population, held as noise offsets and signs rather than P × D parameters.
-
-    The episodes of generation ``generation`` of run ``seed`` are seeded from those two numbers. The
-    evaluation runs ``center_episodes`` noiseless episodes of ``center`` in the offspring's stream, unless
-    the strategy measured the centre itself (``center_evaluation``, then ``center_episodes`` is 0). A
-    strategy that alternates what it selects for (ME-ES's explore and exploit) names the ``phase``.
+    """One generation's population, held as noise offsets and signs rather than P × D parameters; the
+    episodes of generation ``generation`` of run ``seed`` are seeded from those two numbers.
 
     Args:
         center: the centre μ they were drawn around, a (D,) tensor.
@@ -40,11 +116,6 @@ class Offspring:
         noise: the noise table.
         seed: the run's seed.
         generation: the generation's number.
-        center_episodes: how many noiseless episodes of the centre the evaluation runs (0: none, the strategy
-            measured it).
-        center_evaluation: the centre's episodes where the strategy measured them itself; None otherwise.
-        parent: which of the strategy's centres the offspring came from.
-        phase: which of the method's phases ranks them (``Selection``); None: every objective.
     """
 
     center: Tensor
@@ -55,10 +126,6 @@ class Offspring:
     noise: NoiseTable
     seed: int
     generation: int
-    center_episodes: int
-    center_evaluation: Evaluation | None = None
-    parent: int = 0  # which of the strategy's centres the offspring came from
-    phase: str | None = None  # which of the method's phases ranks them (``Selection``); None: every objective
 
     @property
     def size(self) -> int:
@@ -80,6 +147,58 @@ class Offspring:
         return self.center + self.sigma * self.signs[index, None] * eps
 
 
+@dataclass
+class Measurement:
+    """A centre a strategy wants measured: ``episodes`` noiseless episodes of ``params``, seeded as
+    generation ``generation``'s centre episodes of run ``seed``; ``tag`` tells its evaluation apart from the
+    generation's others (``a3``: agent 3, ``init``: the first policy).
+
+    Args:
+        params: the centre, a (D,) tensor (a copy: the strategy may step its own).
+        seed: the run's seed.
+        generation: the generation whose centre-episode seeds are used.
+        episodes: how many episodes.
+        tag: names the evaluation.
+    """
+
+    params: Tensor
+    seed: int
+    generation: int
+    episodes: int
+    tag: str
+
+
+@dataclass
+class Request:
+    """What a strategy's ``ask`` hands the evaluation: the offspring, and either the noiseless episodes of
+    their centre to run beside them (``center_episodes``, OpenES) or that centre's episodes measured before
+    (``center``, NS-ES's agent and ME-ES's chain, whose choice of parent needed them).
+
+    Args:
+        offspring: the generation's offspring.
+        center_episodes: the centre's episodes run beside the offspring, in their stream; 0: none.
+        center: the centre's episodes, already measured; None where ``center_episodes`` measure it.
+        phase: which of the method's phases ranks the offspring (``Selection``); None: every objective.
+        parent: which of the strategy's centres the offspring came from (the strategy's own bookkeeping).
+
+    Raises:
+        ValueError: both or neither of ``center_episodes`` and ``center`` given.
+    """
+
+    offspring: Offspring
+    center_episodes: int = 0
+    center: Evaluation | None = None
+    phase: str | None = None
+    parent: int = 0
+
+    def __post_init__(self) -> None:
+        if (self.center_episodes > 0) == (self.center is not None):
+            raise ValueError(
+                f"a request measures its centre once: center_episodes={self.center_episodes} and center "
+                f"{'given' if self.center is not None else 'None'}; give center_episodes > 0 or center"
+            )
+
+
 def sample(
     center: Tensor,
     noise: NoiseTable,
@@ -88,7 +207,6 @@ def sample(
     mirrored: bool,
     seed: int,
     generation: int,
-    center_episodes: int,
 ) -> Offspring:
     """The offspring of ``center`` for (seed, generation): noise offsets drawn on the noise stream.
 
@@ -100,7 +218,6 @@ def sample(
         mirrored: whether to draw P/2 noise vectors and take each with both signs.
         seed: the run's seed.
         generation: the generation's number.
-        center_episodes: how many noiseless centre episodes the evaluation runs.
 
     Returns:
         The offspring: the mirrored ones in two halves, +ε_i first, then −ε_i in the same order.
@@ -114,9 +231,7 @@ def sample(
     else:
         signs = torch.ones(n_noise)
         noise_index = torch.arange(n_noise)
-    return Offspring(
-        center.detach().clone(), sigma, offsets, signs, noise_index, noise, seed, generation, center_episodes
-    )
+    return Offspring(center.detach().clone(), sigma, offsets, signs, noise_index, noise, seed, generation)
 
 
 def gradient(offspring: Offspring, utilities: Tensor) -> Tensor:

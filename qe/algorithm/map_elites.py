@@ -39,12 +39,20 @@ from torch import Tensor
 from objectives import Novelty
 from qe import checks
 from qe.evaluation.records import Evaluation, valid_mask
-from qe.parts import Generation, Run, RunEnd
 from qe.seeding import AGENT_STREAM, generator
 
 from . import archive as archives
-from .es import InitParams, MakeOptimizer, Offspring, ascend, check_sampling, gradient, initial_center, sample
-from .noise import NoiseTable
+from .es import (
+    InitParams,
+    MakeOptimizer,
+    Measurement,
+    Request,
+    Sampling,
+    adam,
+    ascend,
+    gradient,
+    initial_center,
+)
 from .strategy import Strategy
 
 PHASES = ("explore", "exploit")
@@ -132,43 +140,33 @@ class MapElitesES(Strategy):
     policy of ``solution_dim`` parameters (``qe.algorithm.archive``); θ_0 is the run's.
 
     Args:
+        init_params: draws the task's initial parameters from a generator.
         archive: makes the empty archive, called with ``solution_dim`` (``qe.algorithm.archive.grid`` or
             ``cvt`` with the task's settings).
         novelty: the method's novelty objective, the archive of every measured centre's BC.
-        phases: the phases taken in turn, each ``explore`` or ``exploit``.
-        steps_per_parent: the ES generations run from each parent, at least 1.
+        phases: the phases taken in turn, each ``explore`` or ``exploit`` (ME-ES's code starts with exploit).
+        steps_per_parent: the ES generations run from each parent, at least 1 (the code's 10).
         parent_rule: ``code`` or ``qdax``.
         gradient_scale: ``code`` (no division by σ) or ``sigma``.
-        population: the number of offspring P per generation.
-        sigma: the noise's standard deviation σ.
-        mirrored: whether the offspring are mirrored pairs.
-        center_episodes: the noiseless episodes that measure each new centre.
-        seed: the run's seed.
-        noise: the shared noise table.
-        optimizer: builds an optimizer of the centre from its list of tensors, afresh at each parent.
-        init_params: draws the task's initial parameters from a generator.
+        sampling: how the offspring are drawn (the paper's by default).
+        optimizer: builds an optimizer of the centre from its list of tensors, afresh at each parent (the
+            paper's Adam).
     """
 
     objective_arguments = ("novelty",)
 
     def __init__(
         self,
+        init_params: InitParams,
         archive: Callable[..., ArchiveBase],
         novelty: Novelty,
-        phases: Sequence[str],
-        steps_per_parent: int,
-        parent_rule: str,
-        gradient_scale: str,
-        population: int,
-        sigma: float,
-        mirrored: bool,
-        center_episodes: int,
-        seed: int,
-        noise: NoiseTable,
-        optimizer: MakeOptimizer,
-        init_params: InitParams,
+        phases: Sequence[str] = ("exploit", "explore"),
+        steps_per_parent: int = 10,
+        parent_rule: str = "code",
+        gradient_scale: str = "code",
+        sampling: Sampling | None = None,
+        optimizer: MakeOptimizer = adam,
     ) -> None:
-        check_sampling(population, sigma, mirrored, center_episodes, seed)
         phases = list(phases) if not isinstance(phases, str) else [phases]
         if not phases or any(p not in PHASES for p in phases):
             raise checks.refuse("phases", phases, f"a non-empty list of {list(PHASES)}, in turn")
@@ -182,53 +180,18 @@ class MapElitesES(Strategy):
                 "method, the archive of every measured centre's BC"
             )
         self.novelty = novelty
-        self.population, self.sigma, self.mirrored = population, float(sigma), mirrored
-        self.center_episodes, self.seed, self.noise = center_episodes, seed, noise
+        self.sampling = sampling if sampling is not None else Sampling()
         self.make_optimizer = optimizer
-        self._center = initial_center(init_params, seed, 0)
+        self._center = initial_center(init_params, self.sampling.seed, 0)
         self.archive = archive(solution_dim=self._center.numel())
         self.optimizer = optimizer([self._center])
         self.evaluations: dict[int, Evaluation] = {}  # each cell's elite's centre episodes
         self.discovered: list[int] = []  # the filled cells, in the order they were first filled
         self.best_train: dict[int, float] = {}  # b_c: the best offspring return of a step of c's elite
-        self.measured: Evaluation | None = None  # the chain's current centre's episodes
+        self.measured_center: Evaluation | None = None  # the chain's current centre's episodes
         self.previous: tuple[int, Tensor] | None = None  # (cell, mean BC) of the current centre
+        self.step_best: float | None = None  # b of the last step, until its new centre is measured
         self.phase, self.parent, self.status = self.phases[0], -1, 0
-        self._measure = None
-
-    def start(self, run: Run) -> None:
-        """Takes ``run.measure``, which measures the centres.
-
-        Args:
-            run: the run.
-        """
-        self._measure = run.measure
-
-    def finish(self, end: RunEnd) -> None:
-        """Releases what ``start`` gave.
-
-        Args:
-            end: how the run ended.
-        """
-        self._measure = None  # what ``start`` gave, released with the run
-
-    def measure(self, center: Tensor, generation: int, tag: str) -> Evaluation:
-        """A centre's noiseless episodes, by ``run.measure``.
-
-        Args:
-            center: the policy, a (D,) tensor.
-            generation: the generation whose centre-episode seeds are used.
-            tag: names the measurement (``init``, ``g12``).
-
-        Returns:
-            Its ``center_episodes`` episodes.
-
-        Raises:
-            RuntimeError: ``start`` has not been called.
-        """
-        if self._measure is None:
-            raise RuntimeError("MapElitesES measures its centres by run.measure: call start(run) first")
-        return self._measure(center, self.seed, generation, self.center_episodes, tag)
 
     # The archive.
 
@@ -282,7 +245,7 @@ class MapElitesES(Strategy):
         """
         turn = generation // self.steps_per_parent
         self.phase = self.phases[turn % len(self.phases)]
-        draw = generator(self.seed, generation, AGENT_STREAM)
+        draw = generator(self.sampling.seed, generation, AGENT_STREAM)
         coin = float(torch.rand((), generator=draw, dtype=torch.float64))
         p = self.probabilities(self.phase, coin)
         self.parent = self.discovered[int(torch.multinomial(p, 1, generator=draw))]
@@ -290,74 +253,105 @@ class MapElitesES(Strategy):
         elite = archives.elite_at(self.archive, bc)
         self._center.data.copy_(torch.from_numpy(elite["solution"]))
         self.optimizer = self.make_optimizer([self._center])
-        self.measured = self.evaluations[self.parent]
+        self.measured_center = self.evaluations[self.parent]
         self.previous = (self.parent, torch.from_numpy(elite["measures"]).double())
 
-    # ask / tell / update.
+    # measurements / ask / tell.
 
-    def ask(self, generation: int) -> Offspring:
-        """The generation's offspring around the chain's centre; the first generation measures and enters the
-        initial policy, and every ``steps_per_parent`` generations a new parent is chosen (``choose``).
+    def measurements(self, generation: int) -> list[Measurement]:
+        """The first policy (tagged ``init``) before anything else, then the chain's new centre after each
+        step (tagged ``g<generation>``), seeded as ``generation``'s centre episodes.
+
+        Args:
+            generation: the generation whose centre-episode seeds are used.
+
+        Returns:
+            The measurement wanted, or none.
+        """
+        if not self.discovered:
+            return [self.sampling.measurement(self._center, generation, "init")]
+        if self.step_best is not None:
+            return [self.sampling.measurement(self._center, generation, f"g{generation}")]
+        return []
+
+    def measured(self, measurements: list[Measurement], evaluations: list[Evaluation]) -> None:
+        """The first policy entered in the archive; or the new centre: b of the cell the step came from
+        (where it went from that cell's elite), and the offer.
+
+        Args:
+            measurements: what ``measurements`` returned.
+            evaluations: their episodes.
+
+        Raises:
+            ValueError: the initial policy has no valid episode.
+        """
+        for evaluation in evaluations:
+            self.measured_center = evaluation
+            if not self.discovered:
+                if not self.offer(self._center, evaluation, None):
+                    raise ValueError("the initial policy's centre episodes are all invalid: no archive")
+            else:
+                self.stepped(evaluation)
+
+    def stepped(self, evaluation: Evaluation) -> None:
+        """The new centre's episodes after a step: b of the cell the step came from (where it went from that
+        cell's elite), the offer, and the cell the chain goes on from.
+
+        Args:
+            evaluation: the new centre's episodes.
+        """
+        cell, bc = self.previous
+        elite = archives.elite_at(self.archive, bc)
+        if elite is not None and torch.equal(torch.from_numpy(elite["measures"]).double(), bc):
+            self.best_train[cell] = (
+                self.step_best
+            )  # the step went from the cell's elite: its b is this step's
+        self.status = self.offer(self._center, evaluation, self.step_best)
+        self.step_best = None
+        outcome = archives.mean_outcome(evaluation)
+        self.previous = None if outcome is None else (archives.cell_of(self.archive, outcome[1]), outcome[1])
+
+    def ask(self, generation: int) -> Request:
+        """The generation's offspring around the chain's centre; every ``steps_per_parent`` generations a new
+        parent is chosen first (``choose``).
 
         Args:
             generation: the generation's number.
 
         Returns:
-            The offspring, with the centre's measurement, the parent cell and the phase (no centre episodes
-                run).
+            The request: the offspring, the centre's measurement, the parent cell and the phase.
 
         Raises:
-            ValueError: the initial policy has no valid episode.
+            RuntimeError: a centre is not measured yet (``measurements`` first).
         """
-        if not self.discovered:  # the first policy, measured and entered
-            self.measured = self.measure(self._center, generation, "init")
-            if not self.offer(self._center, self.measured, None):
-                raise ValueError("the initial policy's centre episodes are all invalid: no archive to start")
+        if self.measurements(generation):
+            raise RuntimeError(
+                f"the chain's centre is not measured: ask for generation {generation} after "
+                "measured(measurements(generation), ...)"
+            )
         if generation % self.steps_per_parent == 0 or self.previous is None:  # (None: the chain's centre
             self.choose(generation)  # had no valid episode, so it has no cell to go on from)
-        offspring = sample(
-            self._center, self.noise, self.population, self.sigma, self.mirrored, self.seed, generation, 0
-        )
-        offspring.center_evaluation, offspring.parent, offspring.phase = (
-            self.measured,
-            self.parent,
-            self.phase,
-        )
-        return offspring
+        offspring = self.sampling.sample(self._center, generation)
+        return Request(offspring, center=self.measured_center, phase=self.phase, parent=self.parent)
 
-    def tell(self, offspring: Offspring, utilities: Tensor) -> Tensor:
-        """One optimizer step of the chain's centre along g (times σ with ``gradient_scale=code``).
+    def tell(self, request: Request, utilities: Tensor, evaluation: Evaluation) -> Tensor:
+        """One optimizer step of the chain's centre along g (times σ with ``gradient_scale=code``); the
+        valid offspring's best return is the step's b, kept until the new centre is measured.
 
         Args:
-            offspring: what ``ask`` returned.
+            request: what ``ask`` returned.
             utilities: the ranker's u, a (P,) tensor.
+            evaluation: the offspring's episodes.
 
         Returns:
             The (D,) direction ascended.
         """
-        grad = gradient(offspring, utilities)
+        grad = gradient(request.offspring, utilities)
         if self.gradient_scale == "code":
-            grad = grad * offspring.sigma
+            grad = grad * request.offspring.sigma
         ascend(self.optimizer, self._center, grad)
+        self.step_best = float(evaluation.fitness[valid_mask(evaluation)].double().max())
         return grad
-
-    def update(self, gen: Generation) -> None:
-        """The new centre measured (generation g + 1's seeds), b of the centre the step came from, and
-        the offer.
-
-        Args:
-            gen: the generation, whose valid offspring's best return is the step's b.
-        """
-        fitness = gen.evaluation.fitness[valid_mask(gen.evaluation)]
-        step_best = float(fitness.double().max())
-        self.measured = self.measure(self._center, gen.index + 1, f"g{gen.index + 1}")
-        cell, bc = self.previous
-        elite = archives.elite_at(self.archive, bc)
-        if elite is not None and torch.equal(torch.from_numpy(elite["measures"]).double(), bc):
-            self.best_train[cell] = step_best  # the step went from the cell's elite: its b is this step's
-        self.status = self.offer(self._center, self.measured, step_best)
-        outcome = archives.mean_outcome(self.measured)
-        self.previous = None if outcome is None else (archives.cell_of(self.archive, outcome[1]), outcome[1])
 
     def metrics(self) -> dict[str, float]:
         """The phase (explore 1, exploit 0), the parent cell and the last offer's status (the archive's
@@ -394,7 +388,8 @@ class MapElitesES(Strategy):
             "best_train": dict(self.best_train),
             "center": self._center.detach().clone(),
             "optimizer": self.optimizer.state_dict(),
-            "measured": None if self.measured is None else self.measured.outcomes(),
+            "measured": None if self.measured_center is None else self.measured_center.outcomes(),
+            "step_best": self.step_best,
             "previous": None if self.previous is None else (self.previous[0], self.previous[1].clone()),
             "phase": self.phase,
             "parent": self.parent,
@@ -442,7 +437,9 @@ class MapElitesES(Strategy):
         self._center.data.copy_(state["center"])
         self.optimizer = self.make_optimizer([self._center])
         self.optimizer.load_state_dict(state["optimizer"])
-        self.measured = None if state["measured"] is None else Evaluation.from_outcomes(state["measured"])
+        saved = state["measured"]
+        self.measured_center = None if saved is None else Evaluation.from_outcomes(saved)
+        self.step_best = state["step_best"]
         self.previous = (
             None if state["previous"] is None else (int(state["previous"][0]), state["previous"][1])
         )

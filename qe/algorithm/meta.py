@@ -3,8 +3,10 @@
 Each generation one agent m is chosen with probability p_m = N(b(θ^m), A) / Σ_j N(b(θ^j), A), the novelty
 of its centre's BC against the novelty archive A, and only θ^m is updated. Each agent's centre is measured
 (``center_episodes`` noiseless episodes) when it is created and after each of its updates, as in Conti et
-al.'s code, through ``run.measure``, which shows each measurement to every part (the archive takes the
-BC then). The novelty objective that scores the agents is given to the strategy; it is the method's own.
+al.'s code: ``measurements`` names the agents whose centre has not been measured since it last moved, and
+the trainer shows each measurement to every part (the archive takes the BC then) before handing it back
+(``measured``). The novelty objective that scores the agents is given to the strategy; it is the method's
+own.
 """
 
 from __future__ import annotations
@@ -18,11 +20,19 @@ from torch import Tensor
 from objectives import Novelty
 from qe import checks
 from qe.evaluation.records import Evaluation, valid_mask
-from qe.parts import Generation, Run, RunEnd
 from qe.seeding import AGENT_STREAM, generator
 
-from .es import InitParams, MakeOptimizer, Offspring, ascend, check_sampling, gradient, initial_center, sample
-from .noise import NoiseTable
+from .es import (
+    InitParams,
+    MakeOptimizer,
+    Measurement,
+    Request,
+    Sampling,
+    adam,
+    ascend,
+    gradient,
+    initial_center,
+)
 from .strategy import Strategy
 
 
@@ -78,80 +88,80 @@ class MetaPopulation(Strategy):
     starts from θ^m_0 drawn with (seed, m) on the init stream (agent 0 from the run's θ_0).
 
     Args:
-        agents: the number of agents M, at least 1.
-        novelty: the method's novelty objective, whose archive scores the agents' centres.
-        population: the number of offspring P per generation.
-        sigma: the noise's standard deviation σ.
-        mirrored: whether the offspring are mirrored pairs.
-        center_episodes: the noiseless episodes that measure an agent's centre.
-        seed: the run's seed.
-        noise: the shared noise table.
-        optimizer: builds each agent's optimizer from its list of tensors.
         init_params: draws the task's initial parameters from a generator.
+        novelty: the method's novelty objective, whose archive scores the agents' centres.
+        agents: the number of agents M, at least 1 (Conti et al.'s 5).
+        sampling: how the offspring are drawn (the paper's by default).
+        optimizer: builds each agent's optimizer from its list of tensors (the paper's Adam).
     """
 
     objective_arguments = ("novelty",)
 
     def __init__(
         self,
-        agents: int,
-        novelty: Novelty,
-        population: int,
-        sigma: float,
-        mirrored: bool,
-        center_episodes: int,
-        seed: int,
-        noise: NoiseTable,
-        optimizer: MakeOptimizer,
         init_params: InitParams,
+        novelty: Novelty,
+        agents: int = 5,
+        sampling: Sampling | None = None,
+        optimizer: MakeOptimizer = adam,
     ) -> None:
         checks.integer("agents", agents, low=1)
-        check_sampling(population, sigma, mirrored, center_episodes, seed)
         if not isinstance(novelty, Novelty):
             raise ValueError(
                 f"novelty={type(novelty).__name__} is not allowed; it must name a Novelty objective of the "
                 "method, whose archive scores the agents"
             )
         self.novelty = novelty
-        self.population, self.sigma, self.mirrored = population, float(sigma), mirrored
-        self.center_episodes, self.seed, self.noise = center_episodes, seed, noise
+        self.sampling = sampling if sampling is not None else Sampling()
         self.agents = []
         for m in range(agents):
-            center = initial_center(init_params, seed, m)
+            center = initial_center(init_params, self.sampling.seed, m)
             self.agents.append(Agent(center, optimizer([center])))
         self.chosen = 0
-        self._measure = None
 
-    def start(self, run: Run) -> None:
-        """Takes ``run.measure``, which measures the agents.
+    @classmethod
+    def centers_kept(cls, settings: dict) -> int:
+        """The agents M of these settings (a bad value counts 1: the constructor names it).
 
         Args:
-            run: the run (``Run``).
+            settings: the strategy's config node, as a dict.
+
+        Returns:
+            M.
         """
-        self._measure = run.measure
+        agents = settings.get("agents", 5)
+        return agents if checks.is_integer(agents) and agents > 0 else 1
 
-    def finish(self, end: RunEnd) -> None:
-        """Releases what ``start`` gave.
+    def unmeasured(self) -> list[int]:
+        """The agents whose current centre has no measurement (every one at the start; the agent just
+        stepped, after a ``tell``).
 
-        Args:
-            end: how the run ended.
+        Returns:
+            Their indices, in order.
         """
-        self._measure = None  # what ``start`` gave, released with the run
+        return [m for m, agent in enumerate(self.agents) if agent.measured is None]
 
-    def measure(self, m: int, generation: int) -> None:
-        """Agent m's centre episodes, seeded as ``generation``'s centre episodes.
+    def measurements(self, generation: int) -> list[Measurement]:
+        """The unmeasured agents' centres, seeded as ``generation``'s centre episodes (tagged ``a<m>``).
 
         Args:
-            m: the agent's index.
             generation: the generation whose centre-episode seeds are used.
 
-        Raises:
-            RuntimeError: ``start`` has not been called.
+        Returns:
+            One measurement per unmeasured agent, in order.
         """
-        if self._measure is None:
-            raise RuntimeError("MetaPopulation measures its agents by run.measure: call start(run) first")
-        agent = self.agents[m]
-        agent.measured = self._measure(agent.center, self.seed, generation, self.center_episodes, f"a{m}")
+        measure = self.sampling.measurement
+        return [measure(self.agents[m].center, generation, f"a{m}") for m in self.unmeasured()]
+
+    def measured(self, measurements: list[Measurement], evaluations: list[Evaluation]) -> None:
+        """Each unmeasured agent's episodes, in the order ``measurements`` named them.
+
+        Args:
+            measurements: what ``measurements`` returned.
+            evaluations: their episodes.
+        """
+        for m, evaluation in zip(self.unmeasured(), evaluations, strict=True):
+            self.agents[m].measured = evaluation
 
     def probabilities(self) -> Tensor:
         """p_m ∝ novelty of agent m's centre BC (the mean over its measured episodes) against the archive;
@@ -170,52 +180,47 @@ class MetaPopulation(Strategy):
             return torch.full((len(self.agents),), 1.0 / len(self.agents), dtype=torch.float64)
         return novelty / total
 
-    def ask(self, generation: int) -> Offspring:
-        """Chooses agent m with probability p_m (``probabilities``, drawn on the agent stream), measuring any
-        agent not yet measured first, and draws P offspring around θ^m.
+    def ask(self, generation: int) -> Request:
+        """Chooses agent m with probability p_m (``probabilities``, drawn on the agent stream) and draws P
+        offspring around θ^m.
 
         Args:
             generation: the generation's number.
 
         Returns:
-            The offspring, with ``parent`` = m and the agent's measurement as ``center_evaluation`` (no centre
-                episodes run).
+            The request: the offspring, with ``parent`` = m and the agent's measurement as their centre's.
+
+        Raises:
+            RuntimeError: an agent is not measured yet (``measurements`` first).
         """
-        for m, agent in enumerate(self.agents):  # at the start: each new agent's first measurement
-            if agent.measured is None:
-                self.measure(m, generation)
-        draw = generator(self.seed, generation, AGENT_STREAM)
+        if self.unmeasured():
+            raise RuntimeError(
+                f"agents {self.unmeasured()} are not measured: ask for generation {generation} after "
+                "measured(measurements(generation), ...)"
+            )
+        draw = generator(self.sampling.seed, generation, AGENT_STREAM)
         self.chosen = int(torch.multinomial(self.probabilities(), 1, generator=draw))
         agent = self.agents[self.chosen]
-        offspring = sample(
-            agent.center, self.noise, self.population, self.sigma, self.mirrored, self.seed, generation, 0
-        )
-        offspring.center_evaluation, offspring.parent = agent.measured, self.chosen
-        return offspring
+        offspring = self.sampling.sample(agent.center, generation)
+        return Request(offspring, center=agent.measured, parent=self.chosen)
 
-    def tell(self, offspring: Offspring, utilities: Tensor) -> Tensor:
-        """One optimizer step of the parent agent's centre along g.
+    def tell(self, request: Request, utilities: Tensor, evaluation: Evaluation | None = None) -> Tensor:
+        """One optimizer step of the parent agent's centre along g; its measurement is then stale
+        (``measurements`` names it again).
 
         Args:
-            offspring: what ``ask`` returned.
+            request: what ``ask`` returned.
             utilities: the ranker's u, a (P,) tensor.
+            evaluation: the offspring's episodes (unused).
 
         Returns:
             g, the (D,) ascent direction.
         """
-        agent = self.agents[offspring.parent]
-        grad = gradient(offspring, utilities)
+        agent = self.agents[request.parent]
+        grad = gradient(request.offspring, utilities)
         ascend(agent.optimizer, agent.center, grad)
+        agent.measured = None
         return grad
-
-    def update(self, gen: Generation) -> None:
-        """The updated agent's new centre, measured as the next generation's (after every other part's
-        update: with the observation statistics it will be run with).
-
-        Args:
-            gen: the generation, whose offspring name the updated agent.
-        """
-        self.measure(gen.offspring.parent, gen.index + 1)
 
     def metrics(self) -> dict[str, float]:
         """The chosen agent and its centre's norm, for the generation's row.

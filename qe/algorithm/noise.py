@@ -30,11 +30,11 @@ class NoiseTable:
     processes: each rebuilds the same table (``size`` × 4 bytes) from the seed.
 
     Args:
-        size: the number of values in the table (the paper's is 10⁷).
-        seed: the seed the table is drawn from, an integer of 64 bits.
+        size: the number of values in the table (the paper's, 10⁷: 40 MB).
+        seed: the seed the table is drawn from, an integer of 64 bits (the configs' 42).
     """
 
-    def __init__(self, size: int, seed: int) -> None:
+    def __init__(self, size: int = 10_000_000, seed: int = 42) -> None:
         self.size = checks.integer("size", size, low=1)
         self.seed = check_seed("seed", seed)
         gen = torch.Generator().manual_seed(self.seed)

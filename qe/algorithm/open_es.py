@@ -4,42 +4,28 @@ from __future__ import annotations
 
 from torch import Tensor
 
-from .es import InitParams, MakeOptimizer, Offspring, ascend, check_sampling, gradient, initial_center, sample
-from .noise import NoiseTable
+from qe.evaluation.records import Evaluation
+
+from .es import InitParams, MakeOptimizer, Request, Sampling, adam, ascend, gradient, initial_center
 from .strategy import Strategy
 
 
 class OpenES(Strategy):
     """μ_0 = the task's initial parameters drawn from (seed, 0) on the init stream; each generation P
     offspring θ_i = μ + σ s_i ε_i, and ``optimizer`` (Adam) steps μ on −g. The centre is measured by
-    ``center_episodes`` noiseless episodes in each generation's own stream of episodes.
+    ``sampling.center_episodes`` noiseless episodes run beside its offspring, in their stream of episodes.
 
     Args:
-        population: the number of offspring P per generation, at least 2 (even when mirrored).
-        sigma: the noise's standard deviation σ, above 0.
-        mirrored: whether the offspring are P/2 noise vectors and their negatives.
-        center_episodes: the noiseless episodes that measure the centre each generation, at least 1.
-        seed: the run's seed.
-        noise: the shared noise table.
-        optimizer: builds the optimizer of the centre from its list of tensors.
         init_params: draws the task's initial parameters θ_0 from a generator.
+        sampling: how the offspring are drawn (the paper's by default).
+        optimizer: builds the optimizer of the centre from its list of tensors (the paper's Adam).
     """
 
     def __init__(
-        self,
-        population: int,
-        sigma: float,
-        mirrored: bool,
-        center_episodes: int,
-        seed: int,
-        noise: NoiseTable,
-        optimizer: MakeOptimizer,
-        init_params: InitParams,
+        self, init_params: InitParams, sampling: Sampling | None = None, optimizer: MakeOptimizer = adam
     ) -> None:
-        check_sampling(population, sigma, mirrored, center_episodes, seed)
-        self.population, self.sigma, self.mirrored = population, float(sigma), mirrored
-        self.center_episodes, self.seed, self.noise = center_episodes, seed, noise
-        self._center = initial_center(init_params, seed, 0)
+        self.sampling = sampling if sampling is not None else Sampling()
+        self._center = initial_center(init_params, self.sampling.seed, 0)
         self.optimizer = optimizer([self._center])
 
     @property
@@ -47,31 +33,30 @@ class OpenES(Strategy):
         """The centre μ, a (D,) tensor (the searched centre itself, not a copy)."""
         return self._center
 
-    def ask(self, generation: int) -> Offspring:
-        """P offspring around μ, drawn for (seed, generation).
+    def ask(self, generation: int) -> Request:
+        """P offspring around μ, drawn for (seed, generation), μ measured beside them.
 
         Args:
             generation: the generation's number.
 
         Returns:
-            The generation's offspring, to be measured with ``center_episodes`` centre episodes.
+            The request: the offspring and ``center_episodes`` episodes of μ.
         """
-        return sample(
-            self._center, self.noise, self.population, self.sigma, self.mirrored, self.seed, generation,
-            self.center_episodes,
-        )  # fmt: skip
+        offspring = self.sampling.sample(self._center, generation)
+        return Request(offspring, center_episodes=self.sampling.center_episodes)
 
-    def tell(self, offspring: Offspring, utilities: Tensor) -> Tensor:
+    def tell(self, request: Request, utilities: Tensor, evaluation: Evaluation | None = None) -> Tensor:
         """One optimizer step of μ along g.
 
         Args:
-            offspring: what ``ask`` returned.
+            request: what ``ask`` returned.
             utilities: the ranker's u, a (P,) tensor.
+            evaluation: the offspring's episodes (unused: g needs the utilities alone).
 
         Returns:
             g, the (D,) ascent direction.
         """
-        grad = gradient(offspring, utilities)
+        grad = gradient(request.offspring, utilities)
         ascend(self.optimizer, self._center, grad)
         return grad
 

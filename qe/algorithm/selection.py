@@ -130,7 +130,7 @@ class Selection(Part):
 
         Args:
             ev: the offspring's episodes.
-            phase: the offspring's phase (``Offspring.phase``).
+            phase: the phase that ranks the offspring (``Request.phase``); None: every objective.
 
         Returns:
             A float64 tensor (P,); zeros where fewer than 2 offspring are valid.

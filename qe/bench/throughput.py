@@ -40,7 +40,7 @@ from hydra import compose, initialize_config_module
 import envs
 from envs.bullet import WalkerEnv
 from objectives import Fitness, VarianceEvolvability
-from qe.algorithm.noise import NoiseTable
+from qe.algorithm.es import Sampling
 from qe.algorithm.open_es import OpenES
 from qe.algorithm.rankers import NSGA2Ranker
 from qe.algorithm.selection import Selection
@@ -371,23 +371,18 @@ def paper_update_seconds(repeats: int = 3) -> dict:
     """
     torch.set_num_threads(1)
     p, d = 10_000, 82_193
-    noise = NoiseTable(10_000_000, seed=42)
-
-    def adam(params):
-        return torch.optim.Adam(params, lr=0.01, weight_decay=0.005)
-
-    es = OpenES(p, 0.02, True, 5, 0, noise, adam, lambda generator: torch.zeros(d))
+    es = OpenES(lambda generator: torch.zeros(d), Sampling(population=p))  # the paper's σ, Adam and noise
     objectives = {"fitness": Fitness(), "evolvability": VarianceEvolvability(centered_bc_ranks=False)}
     selection = Selection(objectives, NSGA2Ranker(normalization="population", crowding=True))
     best = float("inf")
     for g in range(repeats):
         fitness, bc = torch.randn(p, dtype=torch.float64), torch.randn(p, 2, dtype=torch.float64)
         t0 = time.perf_counter()
-        off = es.ask(g)
+        request = es.ask(g)
         episode_seeds(0, g, torch.arange(p))
         torch.rand(p, generator=generator(0, g, RECORD_STREAM))
         ev = Evaluation(indices=torch.arange(p), fitness=fitness, bc=bc)
-        es.tell(off, selection.utilities(ev))
+        es.tell(request, selection.utilities(ev), ev)
         population_metrics(ev)
         best = min(best, time.perf_counter() - t0)
     return {"update_s_paper": best, "rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}

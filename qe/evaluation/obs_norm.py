@@ -23,7 +23,7 @@ class ObsNormalizer:
         eps: The count and the Σ obs² the counters start at.
     """
 
-    def __init__(self, dim: int, clip: float, min_var: float, eps: float = 1e-2) -> None:
+    def __init__(self, dim: int, clip: float = 5.0, min_var: float = 0.01, eps: float = 1e-2) -> None:
         self.dim = dim
         self.clip = checks.real("clip", clip, low=0.0, strict=True)
         self.min_var = checks.real("min_var", min_var, low=0.0, strict=True)

@@ -50,9 +50,9 @@ class MLPPolicy:
         self,
         obs_dim: int,
         act_dim: int,
-        hidden: Sequence[int],
-        activation: str,
-        output_init_scale: float,
+        hidden: Sequence[int] = (256, 256),
+        activation: str = "tanh",
+        output_init_scale: float = 1.0,
     ):
         if not all(checks.is_integer(h) and h >= 1 for h in hidden):
             raise checks.refuse("hidden", list(hidden), "a list of layer sizes >= 1")

@@ -76,6 +76,10 @@ class DirectStep:
         env = self.env
         if self.own_step:
             return env.step(td).get("next")
+        # TorchRL's private _step (and _step_proc_data below), as its own SerialEnv and TransformedEnv call
+        # them: the public step would add its per-call work on every step of every slot, and that per-step
+        # cost of the loop beside the physics is what `python -m qe.bench throughput` measures (its step split
+        # with mj_step a no-op); tests/evaluation/test_rollout.py checks the output is completed as step's.
         out = env._step(td)
         if self.complete:
             return out

@@ -14,17 +14,21 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from qe import checks
+from qe.algorithm.es import Sampling, check_sampling
 from qe.algorithm.noise import check_table_size
 from qe.algorithm.selection import Selection
 from qe.algorithm.strategy import Strategy
 from qe.evaluation.tasks import Task
 
 from . import budget
-from .config import ConfigError, build_node, check_top_level, locate
+from .config import ConfigError, build_node, check_top_level, locate, named
 from .loggers import GuardedLogger, Logger
 from .qd import QDMeasures
 from .settings import Launch, Method, Outputs
 from .trainer import check_loop
+
+#: The top-level keys every strategy's ``Sampling`` is built from, once.
+SAMPLING_KEYS = ("population", "sigma", "mirrored", "center_episodes", "seed")
 
 
 @dataclass
@@ -128,27 +132,28 @@ def build(
     task = build_node(cfg, "env.task")
     if not isinstance(task, Task):
         raise ConfigError(f"env.task is a {type(task).__name__}, not a qe.evaluation.tasks.Task")
+    values = sampling_values(cfg)
     noise_size = cfg.noise.size
     if checks.is_integer(noise_size):
         try:
             check_table_size(noise_size, task.num_params)
         except ValueError as err:
             raise ConfigError(f"noise.size={noise_size}: {err}") from err
-        agents = OmegaConf.select(cfg, "strategy.agents", default=1)  # a meta-population's centres
-        agents = (
-            agents if checks.is_integer(agents) and agents > 0 else 1
-        )  # (a bad one: its constructor says)
-        population = cfg.population if checks.is_integer(cfg.population) else 0
+        cls = locate(cfg, "strategy")
+        own = OmegaConf.to_container(cfg.strategy, resolve=False)
+        centers = cls.centers_kept(own) if isinstance(cls, type) and issubclass(cls, Strategy) else 1
         try:  # before the noise table is built: it may be the part that does not fit
-            budget.check_generation(task, population, task.num_params, agents, noise_size, processes)
+            budget.check_generation(
+                task, values["population"], task.num_params, centers, noise_size, processes
+            )
         except ValueError as err:
             raise ConfigError(str(err)) from err
-    strategy = build_strategy(cfg, objectives, task)
+    strategy = build_strategy(cfg, objectives, task, values)
     check_phases(strategy, selection)
     qd = build_qd(cfg)
     for name, archive in (
-        ("env.archive", getattr(qd, "archive", None)),
-        ("strategy.archive", getattr(strategy, "archive", None)),
+        ("env.archive", qd.archive if qd is not None else None),
+        ("strategy.archive", strategy.archive),
     ):
         if archive is not None and task.bc_dim is not None and archive.measure_dim != task.bc_dim:
             raise ConfigError(
@@ -201,14 +206,37 @@ def check_phases(strategy: Strategy, selection: Selection) -> None:
         )
 
 
-def build_strategy(cfg: DictConfig, objectives: dict, task: Task) -> Strategy:
-    """The strategy, given what no config holds: the noise table, the optimizer factory, the task's
-    initial parameters, and the objectives its ``objective_arguments`` name.
+def sampling_values(cfg: DictConfig) -> dict:
+    """The run's sampling settings (``Sampling``), from the top-level keys that every strategy shares,
+    checked before anything is built.
+
+    Args:
+        cfg: the composed config.
+
+    Returns:
+        ``{population, sigma, mirrored, center_episodes, seed}``.
+
+    Raises:
+        ConfigError: a value that is not allowed, named by its key.
+    """
+    values = {key: cfg[key] for key in SAMPLING_KEYS}
+    try:
+        check_sampling(**values)
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
+    return values
+
+
+def build_strategy(cfg: DictConfig, objectives: dict, task: Task, values: dict) -> Strategy:
+    """The strategy, given what no config holds: the ``Sampling`` (its settings and the noise table,
+    built once), the optimizer factory, the task's initial parameters, and the objectives its
+    ``objective_arguments`` name.
 
     Args:
         cfg: the composed config.
         objectives: the method's objectives, by name.
         task: the task, whose ``init_params`` the strategy draws θ0 with.
+        values: the sampling settings (``sampling_values``).
 
     Returns:
         The strategy.
@@ -217,14 +245,14 @@ def build_strategy(cfg: DictConfig, objectives: dict, task: Task) -> Strategy:
         ConfigError: the optimizer's or the strategy's settings are not allowed, or the strategy names an
             objective the method lacks.
     """
-    noise = build_node(cfg, "noise")
+    sampling = Sampling(**values, noise=build_node(cfg, "noise"))
     optimizer = build_node(cfg, "optimizer")
     try:
         optimizer([torch.zeros(1, requires_grad=True)])  # its hyperparameters, checked before any work
     except (ValueError, TypeError) as err:
         raise ConfigError(f"optimizer: {err}") from err
     cls = locate(cfg, "strategy")
-    runtime = {"noise": noise, "optimizer": optimizer, "init_params": task.init_params}
+    runtime = {"sampling": sampling, "optimizer": optimizer, "init_params": task.init_params}
     for name in getattr(cls, "objective_arguments", ()):
         chosen = cfg.strategy.get(name)
         if chosen not in objectives:
@@ -233,7 +261,12 @@ def build_strategy(cfg: DictConfig, objectives: dict, task: Task) -> Strategy:
                 f"{list(objectives)}"
             )
         runtime[name] = objectives[chosen]
-    strategy = build_node(cfg, "strategy", **runtime)
+    # Built as a partial, then called: Hydra would turn the ``Sampling`` dataclass into a config node.
+    make = build_node(cfg, "strategy", _partial_=True)
+    try:
+        strategy = make(**runtime)
+    except (ValueError, TypeError) as err:
+        raise named(cfg, "strategy", cls, err, runtime) from err
     if not isinstance(strategy, Strategy):
         raise ConfigError(f"strategy is a {type(strategy).__name__}, not a qe.algorithm.strategy.Strategy")
     return strategy

@@ -4,21 +4,20 @@ Every rank derives the same jobs from the offspring (their run seed and generati
 dynamically from a shared counter, evaluates them, and the per-job results are gathered so that every
 rank holds all of them, in job order. Parameters never travel: only fitness, BC, extras, recorded
 observation sums and each rank's busy seconds do (``balance``: how evenly the ranks shared the work,
-since the generation waits for the last of them); what the ranks returned is checked before it is joined
-(``check_parts``). Every centre measurement is handed to ``on_measured`` (the trainer shows it to every
-part) as soon as it is made.
+since the generation waits for the last of them), and both are returned with the evaluation; what the
+ranks returned is checked before it is joined (``check_parts``).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
 
 from qe import stopping
-from qe.algorithm.es import Offspring
+from qe.algorithm.es import Measurement, Request
 from qe.evaluation.records import EpisodeError, Evaluation, Jobs, assemble
 from qe.evaluation.tasks import Task
 from qe.evaluation.work import LocalWork, StoreWork
@@ -78,6 +77,21 @@ def dtype_name(value: Tensor) -> str:
     return str(value.dtype).removeprefix("torch.")
 
 
+@dataclass
+class Evaluated:
+    """A generation's evaluation, as ``Evaluator.generation`` returns it.
+
+    Args:
+        offspring: the offspring's episodes, P rows in offspring order.
+        center: the centre's episodes run beside them; None where the request held its centre's.
+        balance: the mean over ranks of their busy seconds over the longest's (1 with one rank).
+    """
+
+    offspring: Evaluation
+    center: Evaluation | None
+    balance: float
+
+
 class Evaluator:
     """Runs a task's jobs locally (``context`` None or of one rank) or across a process group; a rank
     whose task makes no progress for ``timeout_s`` fails the run (``stopping.watch``).
@@ -86,31 +100,26 @@ class Evaluator:
         task: The run's task.
         context: The process group; None: this process alone.
         timeout_s: The seconds a rank's task may go without progress; None: no limit.
-        on_measured: Called with each centre measurement and its generation, as soon as it is made.
     """
 
     def __init__(
-        self,
-        task: Task,
-        context: DistContext | None,
-        timeout_s: float | None,
-        on_measured: Callable[[Evaluation, int], None],
+        self, task: Task, context: DistContext | None = None, timeout_s: float | None = None
     ) -> None:
-        self.task, self.context, self.timeout_s, self.on_measured = task, context, timeout_s, on_measured
-        self.balance = 1.0  # of the last run: mean over ranks of their busy seconds / the longest's
+        self.task, self.context, self.timeout_s = task, context, timeout_s
 
-    def generation(self, offspring: Offspring) -> tuple[Evaluation, Evaluation]:
-        """The offspring's episodes and their centre's: its ``center_episodes`` noiseless episodes, run in
-        the same stream so that they fill env slots beside the offspring's instead of running alone at
-        the end (or the strategy's own measurement, where it made one).
+    def generation(self, request: Request) -> Evaluated:
+        """The offspring's episodes and, where the request asks, their centre's ``center_episodes``
+        noiseless episodes, run in the same stream so that they fill env slots beside the offspring's
+        instead of running alone at the end.
 
         Args:
-            offspring: The generation's offspring.
+            request: The generation's request.
 
         Returns:
-            (the offspring's evaluation, P jobs in offspring order; the centre's evaluation).
+            The offspring's evaluation, the centre's (or None) and the ranks' balance.
         """
-        p, c, g = offspring.size, offspring.center_episodes, offspring.generation
+        offspring = request.offspring
+        p, c, g = offspring.size, request.center_episodes, offspring.generation
         record = self.task.record_mask(offspring.seed, g, p)
         seeds = torch.cat(
             [episode_seeds(offspring.seed, g, torch.arange(p)),
@@ -126,36 +135,27 @@ class Evaluator:
             return rows
 
         jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
-        ev = self.run(jobs, "", g, p)
-        if offspring.center_evaluation is not None:
-            return ev.select(slice(0, p)), offspring.center_evaluation
-        measured = ev.select(slice(p, p + c))
-        self.on_measured(measured, g)
-        return ev.select(slice(0, p)), measured
+        ev, balance = self.run(jobs, "", g, p)
+        measured = ev.select(slice(p, p + c)) if c else None
+        return Evaluated(ev.select(slice(0, p)), measured, balance)
 
-    def measure(self, center: Tensor, seed: int, generation: int, episodes: int, tag: str) -> Evaluation:
-        """``episodes`` noiseless episodes of ``center`` alone, seeded as generation ``generation``'s
-        centre episodes; ``tag`` tells this evaluation apart from the generation's others.
+    def measure(self, measurement: Measurement) -> Evaluation:
+        """A centre's noiseless episodes alone, as a strategy asked (``Measurement``).
 
         Args:
-            center: The policy, a (D,) tensor.
-            seed: The run's seed.
-            generation: The generation whose centre-episode seeds are used.
-            episodes: How many episodes.
-            tag: Names the evaluation in the work counter's key (``a3``, ``init``).
+            measurement: The centre, its seeds and its tag.
 
         Returns:
-            The episodes, also handed to ``on_measured``.
+            The episodes.
         """
-        seeds = episode_seeds(seed, generation, torch.arange(episodes), stream=CENTER_STREAM)
-        rows = center.detach().clone()
-        jobs = Jobs(episodes, lambda idx: rows.expand(idx.numel(), -1).clone(), seeds,
-                    torch.zeros(episodes, dtype=torch.bool))  # fmt: skip
-        measured = self.run(jobs, tag, generation, 0)
-        self.on_measured(measured, generation)
-        return measured
+        m = measurement
+        seeds = episode_seeds(m.seed, m.generation, torch.arange(m.episodes), stream=CENTER_STREAM)
+        rows = m.params.detach().clone()
+        jobs = Jobs(m.episodes, lambda idx: rows.expand(idx.numel(), -1).clone(), seeds,
+                    torch.zeros(m.episodes, dtype=torch.bool))  # fmt: skip
+        return self.run(jobs, m.tag, m.generation, 0)[0]
 
-    def run(self, jobs: Jobs, tag: str, generation: int, offspring: int) -> Evaluation:
+    def run(self, jobs: Jobs, tag: str, generation: int, offspring: int) -> tuple[Evaluation, float]:
         """Every job, evaluated here or across the group; an episode's failure names the generation and,
         for the first ``offspring`` jobs, the offspring (the others are centre episodes).
 
@@ -166,7 +166,7 @@ class Evaluator:
             offspring: How many of the first jobs are offspring.
 
         Returns:
-            The evaluation of every job, in job order.
+            (the evaluation of every job, in job order; the ranks' balance, 1 with one rank).
 
         Raises:
             EvaluationError: A task failed, a rank stalled or fell silent, or a rank's results are not
@@ -194,13 +194,12 @@ class Evaluator:
                 f"{generation}: its task hangs (no env step taken, no function call returned)"
             ) from None
 
-    def _run(self, jobs: Jobs, tag: str, generation: int) -> Evaluation:
+    def _run(self, jobs: Jobs, tag: str, generation: int) -> tuple[Evaluation, float]:
         ctx = self.context
         if ctx is None or ctx.world == 1:
-            self.balance = 1.0
             parts = [self._evaluate(jobs, LocalWork(jobs.total), generation)]
             check_parts(parts, self.task.bc_dim, generation, ranked=False)
-            return assemble(parts, jobs.total)
+            return assemble(parts, jobs.total), 1.0
         key = f"{ctx.namespace}g{generation}{tag}"  # the work counter's key
         work = StoreWork(ctx.store, key, jobs.total)
         start = time.perf_counter()
@@ -218,5 +217,5 @@ class Evaluator:
         parts = [p for p, _ in gathered]
         check_parts(parts, self.task.bc_dim, generation, ranked=True)  # before the parts are joined
         seconds = [b for _, b in gathered]
-        self.balance = sum(seconds) / (len(seconds) * max(seconds)) if max(seconds) > 0 else 1.0
-        return assemble(parts, jobs.total)
+        balance = sum(seconds) / (len(seconds) * max(seconds)) if max(seconds) > 0 else 1.0
+        return assemble(parts, jobs.total), balance

@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from qe import stopping
 
 from . import budget, portable
-from .build import RunParts, build, settings
+from .build import RunParts, build, sampling_values, settings
 from .config import ConfigError
 from .distributed import (
     DistContext,
@@ -245,12 +245,12 @@ def train(
     world = int(os.environ["WORLD_SIZE"]) if torchrun else resolve_workers(launch.workers, concurrent_jobs)
     if not torchrun:  # before the memory estimate: 500 workers for 100 offspring is the cause, not memory
         try:
-            world = world_for(launch.workers, world, cfg.population)
+            world = world_for(launch.workers, world, sampling_values(cfg)["population"])
         except ValueError as err:
             raise ConfigError(str(err)) from err
     parts = build(cfg, budget.processes_here(world), checked)
     if int(os.environ.get("RANK", "0")) == 0:
-        budget.announce_size(parts.task, cfg.population, world)
+        budget.announce_size(parts.task, parts.strategy.sampling.population, world)
     if torchrun:
         return _train_torchrun(cfg, run_dir, parts, accepted)
     state, lock = claim(cfg, run_dir, accepted, parts)

@@ -36,7 +36,7 @@ METRICS = "metrics.jsonl"
 CHECKPOINT = "checkpoint.pt"
 LOCK = "run.lock"
 GEOMETRY = "geometry.json"  # what the task draws on its plots (``Task.geometry``), as plain data
-FORMAT = 4  # of the checkpoint: a checkpoint of another format is refused, naming the one it holds
+FORMAT = 5  # of the checkpoint: a checkpoint of another format is refused, naming the one it holds
 DIGEST = "digest"  # the checkpoint's key holding ``state_digest`` of the rest of it
 
 

@@ -35,7 +35,7 @@ class QDMeasures(Part):
         heatmap_every: a heatmap every this many generations, at least 0 (0: none).
     """
 
-    def __init__(self, archive: Callable[..., ArchiveBase], heatmap_every: int) -> None:
+    def __init__(self, archive: Callable[..., ArchiveBase], heatmap_every: int = 50) -> None:
         self.heatmap_every = checks.integer("qd.heatmap_every", heatmap_every, low=0)
         self.archive = archive(solution_dim=0)
         self._dir: Path | None = None

@@ -1,9 +1,12 @@
 """The ES training loop, top to bottom.
 
-Each generation: ``offspring = strategy.ask(g)`` → rollouts → (fitness, BC) → scores → utilities →
-``strategy.tell(offspring, utilities)`` (gradient, optimizer) → every part's ``update`` → the metrics row,
-population snapshots and a checkpoint. The loop is the same for every strategy (one centre, a
-meta-population, ...): what differs lives in the strategy. Every part follows ``qe.parts``.
+Each generation (``Trainer.step``): the centres the strategy must know before it draws are measured →
+``request = strategy.ask(g)`` → rollouts of the offspring and their centre in one evaluator call →
+(fitness, BC) → every part observes the measured centres → scores → utilities →
+``strategy.tell(request, utilities, evaluation)`` (gradient, optimizer) → the parts' updates, in the one
+order results depend on (``Trainer.update``) → the metrics row, population snapshots and a checkpoint. The
+loop is the same for every strategy (one centre, a meta-population, an archive): what differs lives in the
+strategy, which never runs an episode. Every part follows ``qe.parts``.
 """
 
 from __future__ import annotations
@@ -141,9 +144,9 @@ class Trainer:
         strategy: Strategy,
         task: Task,
         selection: Selection,
-        generations: int,
-        population_every: int,
-        progress: bool,
+        generations: int = 200,
+        population_every: int = 10,
+        progress: bool = False,
         qd: Part | None = None,
         logger: Part | None = None,
         outputs: RunOutputs | None = None,
@@ -159,7 +162,7 @@ class Trainer:
         self.logger = logger or Part()
         self.outputs, self.context = outputs, context
         self.is_main = context is None or context.is_main
-        self.evaluator = Evaluator(task, context, worker_timeout_s, self.measured)
+        self.evaluator = Evaluator(task, context, worker_timeout_s)
         self.identity, self.config = identity or {}, config or {}
         self.generation = 0
         self.env_steps = 0
@@ -171,13 +174,11 @@ class Trainer:
 
     @property
     def parts(self) -> list[Part]:
-        """The parts that update, in the order they do: the selection's, the task's (its observation
-        statistics), the strategy's (which may measure a centre with those statistics), then the QD
-        measures' (every measured centre in their archive by then)."""
+        """The parts, in the order they start, update (``update``) and finish."""
         return [self.selection, self.task, self.strategy, self.qd]
 
-    def measured(self, center: Evaluation, generation: int) -> None:
-        """A policy's centre episodes, just measured: every part observes them.
+    def observe(self, center: Evaluation, generation: int) -> None:
+        """A policy's centre episodes, just measured: every part observes them, in one place.
 
         Args:
             center: the episodes.
@@ -187,10 +188,26 @@ class Trainer:
         for part in [*self.parts, self.logger]:
             part.observe(center, generation)
 
+    def measure(self, generation: int) -> None:
+        """The centres the strategy asks measured (``Strategy.measurements``), seeded as ``generation``'s
+        centre episodes: each evaluated, observed by every part, then handed back to the strategy.
+
+        Args:
+            generation: the generation whose centre-episode seeds they use.
+        """
+        wanted = self.strategy.measurements(generation)
+        if not wanted:
+            return
+        evaluations = []
+        for measurement in wanted:
+            evaluations.append(self.evaluator.measure(measurement))
+            self.observe(evaluations[-1], measurement.generation)
+        self.strategy.measured(wanted, evaluations)
+
     def start(self) -> None:
         """Every part's ``start``, once, before the first generation of this process."""
         run_dir = self.outputs.dir if self.outputs is not None else None
-        run = Run(run_dir, self.config, self.is_main, self.evaluator.measure, self.task.geometry())
+        run = Run(run_dir, self.config, self.is_main, self.task.geometry())
         for part in [*self.parts, self.logger]:
             part.start(run)
         if self.is_main and self.outputs is not None:
@@ -209,19 +226,22 @@ class Trainer:
         # From the last row on (its record included: the other ranks start this generation meanwhile),
         # or from here in a process's first generation.
         t0 = self._last_row if self._last_row is not None else time.perf_counter()
-        offspring = self.strategy.ask(g)
-        evaluation, center = self.evaluator.generation(offspring)
-        balance = self.evaluator.balance  # of the offspring's evaluation, before any centre is measured
+        self.measure(g)  # what the strategy must know before it draws (NS-ES's agents, ME-ES's first policy)
+        request = self.strategy.ask(g)
+        evaluated = self.evaluator.generation(request)  # the offspring and, beside them, their centre
+        evaluation = evaluated.offspring
         if not bool(valid_mask(evaluation).any()):
             raise EvaluationError(
                 f"every one of the {evaluation.fitness.numel()} offspring of generation {g} is invalid (a "
                 "non-finite fitness, BC or observation): the run stops here, its last checkpoint kept"
             )
-        gen = Generation(g, offspring, evaluation, center)
-        gen.utilities = self.selection.utilities(evaluation, offspring.phase)
-        gen.gradient = self.strategy.tell(offspring, gen.utilities)
-        for part in self.parts:
-            part.update(gen)
+        center = evaluated.center if evaluated.center is not None else request.center
+        if evaluated.center is not None:
+            self.observe(evaluated.center, g)
+        gen = Generation(g, request.offspring, evaluation, center)
+        gen.utilities = self.selection.utilities(evaluation, request.phase)
+        gen.gradient = self.strategy.tell(request, gen.utilities, evaluation)
+        self.update(gen)
         self._last_row = time.perf_counter()
         dt = self._last_row - t0
         steps, self._measured_steps = evaluation.steps + self._measured_steps, 0
@@ -238,7 +258,7 @@ class Trainer:
             "env_steps": self.env_steps,
             "wall_s": round(self.wall_s, 4),
             "steps_per_s": round(steps / dt, 1) if dt > 0 else 0.0,
-            "eval_balance": round(balance, 4),
+            "eval_balance": round(evaluated.balance, 4),
             **self.selection.metrics(),
             **self.task.metrics(),
             **self.qd.metrics(),
@@ -246,6 +266,25 @@ class Trainer:
         gen.snapshot = g % self.population_every == 0 or self.generation == self.generations
         self.record(gen)
         return gen.row
+
+    def update(self, gen: Generation) -> None:
+        """The generation's updates after ``tell``, in the one order the results depend on:
+
+        1. the selection's: its objectives' archives take the generation's BCs (NSRA-ES's weight moves);
+        2. the task's: its observation statistics take the offspring's recorded observations;
+        3. the strategy's stepped centre measured (``measure``), seeded as the next generation's, with
+           the statistics it will be run with (Conti et al.'s and ME-ES's code measure there);
+        4. the strategy's own ``update`` (a hook; the strategies here need none);
+        5. the QD measures': every centre measured by then is in their archive, for this row.
+
+        Args:
+            gen: the generation, its utilities and gradient made.
+        """
+        self.selection.update(gen)
+        self.task.update(gen)
+        self.measure(gen.index + 1)
+        self.strategy.update(gen)
+        self.qd.update(gen)
 
     def record(self, gen: Generation) -> None:
         """The main rank's record of a generation: its row, its population where it is a snapshot, the
@@ -309,7 +348,6 @@ class Trainer:
                 end.checkpoint = Path(self.outputs.checkpoint_path)
         for part in [*self.parts, self.logger]:
             part.finish(end)
-        self.evaluator.on_measured = None  # the run is over: release the cycle trainer ↔ evaluator now
 
     def state_dict(self) -> dict:
         """The checkpoint: its format, the code's identity, the generation, the centre to show, every part's

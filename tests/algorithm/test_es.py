@@ -3,8 +3,9 @@
 import pytest
 import torch
 
-from qe.algorithm.es import ascend, check_sampling, gradient, sample
+from qe.algorithm.es import Request, Sampling, ascend, check_sampling, gradient, sample
 from qe.algorithm.noise import NoiseTable
+from qe.evaluation.records import Evaluation
 
 
 @pytest.fixture(scope="module")
@@ -14,20 +15,20 @@ def noise():
 
 def test_mirrored_offspring(noise):
     mu = torch.randn(5)
-    off = sample(mu, noise, 8, 0.1, True, seed=3, generation=7, center_episodes=2)
+    off = sample(mu, noise, 8, 0.1, True, seed=3, generation=7)
     theta = off.params()
-    assert theta.shape == (8, 5) and (off.seed, off.generation, off.center_episodes) == (3, 7, 2)
+    assert theta.shape == (8, 5) and (off.seed, off.generation) == (3, 7)
     assert torch.allclose((theta[:4] + theta[4:]) / 2, mu.expand(4, 5), atol=1e-6)
     assert torch.allclose(off.params(slice(2, 6)), theta[2:6])
-    again = sample(mu, noise, 8, 0.1, True, 3, 7, 2)
+    again = sample(mu, noise, 8, 0.1, True, 3, 7)
     assert torch.equal(again.offsets, off.offsets)
-    assert not torch.equal(sample(mu, noise, 8, 0.1, True, 3, 8, 2).offsets, off.offsets)
+    assert not torch.equal(sample(mu, noise, 8, 0.1, True, 3, 8).offsets, off.offsets)
 
 
 def test_gradient_matches_analytic_gradient_of_smooth_function(noise):
     d = 6
     c = torch.linspace(-1, 1, d)
-    off = sample(torch.zeros(d), noise, 20_000, 0.05, True, 0, 0, 1)
+    off = sample(torch.zeros(d), noise, 20_000, 0.05, True, 0, 0)
     f = -((off.params() - c) ** 2).sum(1)  # ∇ at μ = −2(μ − c) = 2c
     g = gradient(off, f)
     analytic = 2 * c
@@ -37,7 +38,7 @@ def test_gradient_matches_analytic_gradient_of_smooth_function(noise):
 
 def test_gradient_of_a_linear_function_without_mirroring(noise):
     a = torch.tensor([1.0, -2.0, 0.5])
-    off = sample(torch.zeros(3), noise, 20_000, 0.1, False, 1, 0, 1)
+    off = sample(torch.zeros(3), noise, 20_000, 0.1, False, 1, 0)
     assert torch.allclose(gradient(off, off.params() @ a), a, atol=0.06)
 
 
@@ -64,6 +65,31 @@ def test_adam_step_ascends_with_coupled_weight_decay():
 def test_bad_sampling_settings_are_one_line(args, match):
     with pytest.raises(ValueError, match=match):
         check_sampling(*args)
+
+
+def test_one_sampling_draws_the_offspring_and_names_the_measurements(noise):
+    sampling = Sampling(population=8, sigma=0.1, center_episodes=3, seed=3, noise=noise)
+    mu = torch.randn(5)
+    assert torch.equal(sampling.sample(mu, 7).offsets, sample(mu, noise, 8, 0.1, True, 3, 7).offsets)
+    m = sampling.measurement(mu, 4, "a1")
+    assert (m.seed, m.generation, m.episodes, m.tag) == (3, 4, 3, "a1") and torch.equal(m.params, mu)
+    mu += 1  # the measurement holds a copy: the strategy may step its centre
+    assert not torch.equal(m.params, mu)
+    with pytest.raises(ValueError, match="population=7 is not allowed with mirrored sampling"):
+        Sampling(population=7, noise=noise)
+    defaults = Sampling(noise=noise)  # the paper's
+    assert (defaults.population, defaults.sigma, defaults.mirrored) == (10_000, 0.02, True)
+
+
+def test_a_request_measures_its_centre_once(noise):
+    off = sample(torch.zeros(2), noise, 4, 0.1, True, 0, 0)
+    measured = Evaluation(indices=torch.arange(1), fitness=torch.zeros(1), bc=torch.zeros(1, 2))
+    assert (
+        Request(off, center_episodes=2).center is None and Request(off, center=measured).center_episodes == 0
+    )
+    for bad in ({}, {"center_episodes": 2, "center": measured}):
+        with pytest.raises(ValueError, match="a request measures its centre once"):
+            Request(off, **bad)
 
 
 def test_noise_table_is_reproducible_and_bounded():

@@ -8,11 +8,10 @@ import torch
 
 from objectives import Novelty
 from qe.algorithm import archive as archives
-from qe.algorithm.es import Offspring
+from qe.algorithm.es import Request, Sampling, gradient
 from qe.algorithm.map_elites import MapElitesES, exploit_probabilities, explore_probabilities
 from qe.algorithm.noise import NoiseTable
 from qe.evaluation.records import Evaluation
-from qe.parts import Generation, Run
 
 F64 = torch.float64
 
@@ -76,21 +75,30 @@ def centre(theta: torch.Tensor) -> Evaluation:
 def strategy(phases=("exploit", "explore"), parent_rule="code", seed=0, steps=2, dim=4) -> MapElitesES:
     novelty = Novelty(k=3, archive_add="center", distance="squared")
     grid = functools.partial(archives.grid, dims=[10, 10], ranges=[[-5, 5], [-5, 5]], qd_score_offset=-10)
-    me = MapElitesES(
-        archive=grid,
-        novelty=novelty, phases=list(phases), steps_per_parent=steps, parent_rule=parent_rule,
-        gradient_scale="code", population=4, sigma=0.1, mirrored=True, center_episodes=2,
-        seed=seed, noise=NoiseTable(10_000, seed=0), optimizer=functools.partial(torch.optim.Adam, lr=0.1),
-        init_params=lambda gen: torch.zeros(dim),
+    return MapElitesES(
+        lambda gen: torch.zeros(dim), grid, novelty, phases=list(phases), steps_per_parent=steps,
+        parent_rule=parent_rule, sampling=Sampling(4, 0.1, True, 2, seed, NoiseTable(10_000, seed=0)),
+        optimizer=functools.partial(torch.optim.Adam, lr=0.1),
     )  # fmt: skip
 
-    def measure(theta, seed, generation, episodes, tag):
-        ev = centre(theta)
-        novelty.observe(ev, generation)  # as the trainer shows every measurement to every part
-        return ev
 
-    me.start(Run(None, {}, True, measure))
-    return me
+def measure(me: MapElitesES, generation: int) -> list[str]:
+    """What the trainer does with ``measurements``: each centre measured (scripted), shown to the novelty
+    archive as to every part, then handed back; returns the tags."""
+    wanted = me.measurements(generation)
+    evaluations = [centre(m.params) for m in wanted]
+    for ev in evaluations:
+        me.novelty.observe(ev, generation)
+    me.measured(wanted, evaluations)
+    return [m.tag for m in wanted]
+
+
+def step(me: MapElitesES, request: Request, returns: list[float], moved_to: list[float], g: int) -> None:
+    """A step whose offspring returned ``returns``, its centre then put at ``moved_to``, measured."""
+    ev = Evaluation(torch.arange(4), torch.tensor(returns), torch.zeros(4, 2))
+    me.tell(request, torch.zeros(4, dtype=F64), ev)
+    me._center.data.copy_(torch.tensor(moved_to))  # as if the step had moved the centre there
+    assert measure(me, g + 1) == [f"g{g + 1}"]
 
 
 def scripted(me: MapElitesES, points: list[tuple[float, float, float]]) -> None:
@@ -142,40 +150,38 @@ def test_an_explore_parent_is_the_far_elite_as_often_as_its_novelty_says():
 
 def test_b_follows_the_step_that_made_an_elite_and_the_steps_taken_from_it():
     me = strategy(phases=("exploit",), steps=100)
-    offspring = me.ask(0)  # θ_0 = 0 measured and entered: b = its own return, 0
+    with pytest.raises(RuntimeError, match="the chain's centre is not measured"):
+        me.ask(0)
+    assert measure(me, 0) == ["init"]  # θ_0 = 0 measured and entered: b = its own return, 0
+    request = me.ask(0)
     start = me.parent
-    assert me.best_train == {start: 0.0} and me.phase == "exploit"
-    ev = Evaluation(torch.arange(4), torch.tensor([1.0, 7.0, 2.0, 3.0]), torch.zeros(4, 2))
-    me._center.data.copy_(torch.tensor([1.0, 1.0, 0.0, 0.0]))  # as if the step had moved the centre there
-    me.update(Generation(0, offspring, ev, offspring.center_evaluation))
+    assert me.best_train == {start: 0.0} and me.phase == "exploit" and measure(me, 0) == []
+    step(me, request, [1.0, 7.0, 2.0, 3.0], [1.0, 1.0, 0.0, 0.0], 0)
     moved = archives.cell_of(me.archive, torch.tensor([1.0, 1.0]))
     # the step went from the start cell's elite (its b becomes 7) and made a new elite (b 7 too)
     assert me.best_train == {start: 7.0, moved: 7.0} and me.status == 2
-    ev = Evaluation(torch.arange(4), torch.tensor([1.0, 2.0, 9.0, 3.0]), torch.zeros(4, 2))
-    me._center.data.copy_(torch.tensor([1.0, 1.05, 0.0, 0.0]))  # the same cell, a higher return: replaced
-    me.update(Generation(1, offspring, ev, offspring.center_evaluation))
+    step(me, request, [1.0, 2.0, 9.0, 3.0], [1.0, 1.05, 0.0, 0.0], 1)  # the same cell, higher: replaced
     assert me.status == 1 and me.best_train == {start: 7.0, moved: 9.0}
-    ev = Evaluation(torch.arange(4), torch.tensor([4.0, 2.0, 0.0, 3.0]), torch.zeros(4, 2))
-    me._center.data.copy_(torch.tensor([1.0, 1.02, 0.0, 0.0]))  # a lower return, kept out
-    me.update(Generation(2, offspring, ev, offspring.center_evaluation))
+    step(me, request, [4.0, 2.0, 0.0, 3.0], [1.0, 1.02, 0.0, 0.0], 2)  # a lower return, kept out
     # the step came from the cell's elite, so its b is this step's best (4); the offer is kept out
     assert me.status == 0 and me.best_train == {start: 7.0, moved: 4.0}
-    ev = Evaluation(torch.arange(4), torch.tensor([5.0, 2.0, 0.0, 3.0]), torch.zeros(4, 2))
-    me.update(Generation(3, offspring, ev, offspring.center_evaluation))
+    step(me, request, [5.0, 2.0, 0.0, 3.0], [1.0, 1.02, 0.0, 0.0], 3)
     # this step came from a centre that is not the elite: no b changes
     assert me.status == 0 and me.best_train == {start: 7.0, moved: 4.0}
 
 
 def test_the_gradient_scale_is_the_codes_or_the_textbooks():
     me = strategy()
-    offspring = me.ask(0)
+    measure(me, 0)
+    request = me.ask(0)
     u = torch.tensor([0.5, -0.5, 0.25, -0.25], dtype=F64)
-    from qe.algorithm.es import gradient
-
-    assert torch.allclose(me.tell(offspring, u), gradient(offspring, u) * 0.1)
+    ev = Evaluation(torch.arange(4), torch.zeros(4), torch.zeros(4, 2))
+    assert torch.allclose(me.tell(request, u, ev), gradient(request.offspring, u) * 0.1)
     me.gradient_scale = "sigma"
-    assert torch.allclose(me.tell(offspring, u), gradient(offspring, u))
-    assert isinstance(offspring, Offspring) and offspring.phase == "exploit"
+    assert torch.allclose(me.tell(request, u, ev), gradient(request.offspring, u))
+    assert (
+        request.phase == "exploit" and request.center is me.measured_center and request.center_episodes == 0
+    )
 
 
 @pytest.mark.parametrize(
@@ -193,9 +199,10 @@ def test_bad_settings_are_refused_in_one_line(change, match):
     settings.update(change)
     with pytest.raises(ValueError, match=match) as err:
         MapElitesES(
-            archive=functools.partial(archives.grid, dims=[2, 2], ranges=[[0, 1], [0, 1]], qd_score_offset=0),
-            novelty=Novelty(k=3, archive_add="center", distance="plain"), population=4,
-            sigma=0.1, mirrored=True, center_episodes=2, seed=0, noise=NoiseTable(1000, seed=0),
-            optimizer=torch.optim.Adam, init_params=lambda gen: torch.zeros(2), **settings,
-        )  # fmt: skip
+            lambda gen: torch.zeros(2),
+            functools.partial(archives.grid, dims=[2, 2], ranges=[[0, 1], [0, 1]], qd_score_offset=0),
+            Novelty(k=3, archive_add="center", distance="plain"),
+            sampling=Sampling(4, 0.1, True, 2, 0, NoiseTable(1000, seed=0)),
+            **settings,
+        )
     assert "\n" not in str(err.value)

@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from objectives import Fitness, Novelty
+from qe.algorithm.es import Sampling
 from qe.algorithm.meta import Agent, MetaPopulation
 from qe.algorithm.noise import NoiseTable
 from qe.evaluation.records import Evaluation
@@ -27,13 +28,15 @@ def measured(bc: list[list[float]], fitness: list[float]) -> Evaluation:
     return Evaluation(torch.arange(len(bc)), torch.tensor(fitness), torch.tensor(bc))
 
 
+def sampling(seed: int = 0, center_episodes: int = 1) -> Sampling:
+    return Sampling(4, 0.1, True, center_episodes, seed, NoiseTable(1000, seed=0))
+
+
 def population(bcs: list[list[list[float]]], archive: list[list[float]], seed: int = 0) -> MetaPopulation:
     """Agents whose centres were measured at ``bcs`` (their episodes'), against ``archive``."""
     novelty = Novelty(k=1, archive_add="center", distance="plain")
     novelty.add(torch.tensor(archive))
-    noise = NoiseTable(1000, seed=0)
-    meta = MetaPopulation(len(bcs), novelty, 4, 0.1, True, 1, seed, noise, torch.optim.Adam,
-                          lambda gen: torch.zeros(2))  # fmt: skip
+    meta = MetaPopulation(lambda gen: torch.zeros(2), novelty, len(bcs), sampling(seed), torch.optim.Adam)
     for agent, bc in zip(meta.agents, bcs, strict=True):
         agent.measured = measured(bc, [0.0] * len(bc))
     return meta
@@ -60,15 +63,45 @@ def test_agents_start_from_their_own_theta0_and_agent_0_from_the_runs():
         return torch.randn(4, generator=gen)
 
     novelty = Novelty(k=10, archive_add="center", distance="plain")
-    meta = MetaPopulation(3, novelty, 4, 0.1, True, 1, 7, NoiseTable(1000, seed=0), torch.optim.Adam, init)
+    meta = MetaPopulation(init, novelty, 3, sampling(7), torch.optim.Adam)
     for m, agent in enumerate(meta.agents):
         assert torch.equal(agent.center, init(generator(7, m, INIT_STREAM))) and agent.measured is None
 
 
-def test_the_offspring_carry_the_chosen_agents_measurement_and_no_centre_episodes():
+def test_the_request_carries_the_chosen_agents_measurement_and_no_centre_episodes():
     meta = population([[[1.0, 0.0]], [[0.0, 3.0]]], [[0.0, 0.0]])
-    off = meta.ask(0)
-    assert off.center_episodes == 0 and off.center_evaluation is meta.agents[off.parent].measured
+    request = meta.ask(0)
+    assert request.center_episodes == 0 and request.center is meta.agents[request.parent].measured
+    assert torch.equal(request.offspring.center, meta.agents[request.parent].center)
+
+
+def test_a_generation_by_hand_measures_every_agent_first_then_only_the_stepped_one():
+    """The protocol with evaluations made by hand: no task, no process."""
+    novelty = Novelty(k=1, archive_add="center", distance="plain")
+    meta = MetaPopulation(lambda gen: torch.zeros(2), novelty, 3, sampling(center_episodes=2))
+    with pytest.raises(RuntimeError, match=r"agents \[0, 1, 2\] are not measured"):
+        meta.ask(0)
+    first = meta.measurements(0)
+    assert [(m.tag, m.generation, m.episodes) for m in first] == [("a0", 0, 2), ("a1", 0, 2), ("a2", 0, 2)]
+    meta.measured(first, [measured([[float(m), 1.0]] * 2, [float(m)] * 2) for m in range(3)])
+    novelty.add(torch.tensor([[0.0, 1.0]]))
+    assert meta.measurements(0) == []
+    request = meta.ask(0)
+    chosen = request.parent
+    before = [a.center.clone() for a in meta.agents]
+    utilities = torch.linspace(-0.5, 0.5, 4, dtype=torch.float64)
+    meta.tell(request, utilities)
+    assert [not torch.equal(a.center, b) for a, b in zip(meta.agents, before, strict=True)] == [
+        m == chosen for m in range(3)
+    ]
+    (again,) = meta.measurements(1)  # the stepped agent, seeded as the next generation's
+    assert (again.tag, again.generation) == (f"a{chosen}", 1) and torch.equal(
+        again.params, meta.agents[chosen].center
+    )
+    meta.measured([again], [measured([[9.0, 9.0]] * 2, [1.0] * 2)])
+    assert meta.measurements(1) == [] and torch.equal(
+        meta.agents[chosen].measured.bc[0], torch.tensor([9.0, 9.0])
+    )
 
 
 def test_agent_state_round_trips_and_the_centre_to_show_is_the_fittest_measured():
@@ -89,8 +122,7 @@ def test_agent_state_round_trips_and_the_centre_to_show_is_the_fittest_measured(
 
 def test_the_novelty_argument_must_be_a_novelty_objective():
     with pytest.raises(ValueError, match="novelty=Fitness is not allowed; it must name a Novelty objective"):
-        MetaPopulation(2, Fitness(), 4, 0.1, True, 1, 0, NoiseTable(1000, seed=0), torch.optim.Adam,
-                       lambda gen: torch.zeros(2))  # fmt: skip
+        MetaPopulation(lambda gen: torch.zeros(2), Fitness(), 2, sampling())
 
 
 def test_each_generation_updates_only_the_chosen_agent(compose_cfg, tmp_path):

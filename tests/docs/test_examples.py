@@ -28,6 +28,21 @@ def test_every_example_a_page_shows_is_the_file_the_tests_run(page):
         assert (ROOT / path).read_text() == code, f"{page.name} shows another {path} than the file"
 
 
+def test_the_python_api_example_runs_qe_es_without_hydra():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, str(EXAMPLES / "python_api.py")], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    fitness = float(re.fullmatch(r"centre's fitness (-?\d+\.\d+)\n", out.stdout).group(1))
+    assert fitness > -5.0  # from θ_0 ~ N(0, 1) at about −20: the centre climbed
+    assert "hydra" not in subprocess.run(
+        [sys.executable, "-c", "import runpy, sys; runpy.run_path(sys.argv[1]); print(sorted(sys.modules))",
+         str(EXAMPLES / "python_api.py")], cwd=ROOT, capture_output=True, text=True, timeout=300,
+    ).stdout  # fmt: skip
+
+
 def rows(run_dir: Path) -> list[dict]:
     return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in RunOutputs(run_dir).read_metrics()]
 

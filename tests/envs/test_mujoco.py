@@ -12,7 +12,16 @@ mujoco = pytest.importorskip("mujoco")
 from gymnasium.envs.mujoco.humanoid_v5 import mass_center  # noqa: E402
 
 import envs  # noqa: E402, F401  (registers the ids)
-from envs.mujoco import ANT_MAZE, CONTI_TRAP, MAZE_GOAL, MAZE_START, MujocoTask  # noqa: E402
+from envs.mujoco import (  # noqa: E402
+    ANT_MAZE,
+    CONTI_TRAP,
+    GYMNASIUM_IDS,
+    MAZE_GOAL,
+    MAZE_START,
+    GymnasiumSettings,
+    InPlaceStep,
+    MujocoTask,
+)
 from tests.conftest import FAST, ROOT, run_cli  # noqa: E402
 
 
@@ -85,6 +94,83 @@ def test_the_in_place_step_is_gymnasiums_step_bit_for_bit(robot, kwargs):
         assert all(np.array_equal(value, info_b[key]) for key, value in info_a.items())
         steps, ends = steps + 1, a[2:4]
     assert ends[0] or (ends[1] and steps == kwargs.get("max_episode_steps", 1000))  # a fall, or the limit
+
+
+#: A value other than gymnasium's default for each setting ``GymnasiumSettings`` reads, by robot.
+UNUSUAL = {
+    "forward_reward_weight": 1.5,
+    "healthy_reward": 0.25,
+    "ctrl_cost_weight": 0.125,
+    "contact_cost_weight": 3e-4,
+    "healthy_z_range": (0.3, 2.5),
+    "terminate_when_unhealthy": False,
+    "exclude_current_positions_from_observation": False,
+    "include_cfrc_ext_in_observation": False,
+    "contact_force_range": (-0.5, 0.75),
+    "main_body": "torso",  # (gymnasium's default: its id, 1)
+    "contact_cost_range": (-1.0, 7.0),
+    "include_cinert_in_observation": False,
+    "include_cvel_in_observation": False,
+    "include_qfrc_actuator_in_observation": False,
+}
+
+
+@pytest.mark.parametrize("robot", ["ant", "humanoid"])
+def test_each_gymnasium_setting_is_read_as_the_keyword_argument_that_sets_it(robot):
+    names = GymnasiumSettings.names(robot)
+    kwargs = {name: UNUSUAL[name] for name in names}
+    settings = GymnasiumSettings.of(gym.make(GYMNASIUM_IDS[robot], **kwargs).unwrapped, robot)
+    assert {name: getattr(settings, name) for name in UNUSUAL} == {
+        name: kwargs.get(name) for name in UNUSUAL
+    }  # each read from its own attribute, the other robot's None
+    defaults = GymnasiumSettings.of(gym.make(GYMNASIUM_IDS[robot]).unwrapped, robot)
+    assert all(getattr(defaults, name) != value for name, value in kwargs.items())
+
+
+def test_a_gymnasium_without_a_setting_is_refused_by_name():
+    env = gym.make("Ant-v5").unwrapped
+    del env._contact_force_range
+    with pytest.raises(RuntimeError, match="AntEnv has no _contact_force_range: its step is computed here"):
+        InPlaceStep(env, "ant")
+
+
+@pytest.mark.parametrize(
+    "robot, kwargs",
+    [
+        ("ant", {}),
+        ("humanoid", {}),
+        ("ant", {"healthy_z_range": (0.45, 1.0), "include_cfrc_ext_in_observation": False}),
+        ("humanoid", {"include_cinert_in_observation": False, "include_qfrc_actuator_in_observation": False}),
+    ],
+)
+def test_the_steps_computed_here_are_gymnasiums_own_step(robot, kwargs):
+    """gymnasium's own ``Ant-v5`` / ``Humanoid-v5`` against ``InPlaceStep`` (bit for bit) and ``MujocoBatch``
+    (the observation and ends bit for bit, the reward to float32 rounding) from the same state and actions:
+    a gymnasium whose step computes anything differently fails here."""
+    own = gym.make(GYMNASIUM_IDS[robot], **kwargs)
+    in_place, batched = MujocoTask(robot, **kwargs), MujocoTask(robot, **kwargs)
+    batch = MujocoTask.batched([batched], ["fitness", "bc"])
+    obs = np.zeros((1, own.observation_space.shape[0]), np.float32)  # the buffers as BatchedGymEnv's
+    info = {"fitness": np.zeros(1, np.float32), "bc": np.zeros((1, 2), np.float32)}
+    reward, terminated, truncated = np.zeros(1, np.float32), np.zeros(1, bool), np.zeros(1, bool)
+    batch.bind(obs, info, reward, terminated, truncated)
+    first, _ = own.reset(seed=5)
+    assert np.array_equal(in_place.reset(seed=5)[0], first)
+    assert np.array_equal(batched.reset(seed=5)[0], first)
+    batch.reset(0)
+    rng, space, steps, end = np.random.default_rng(2), own.action_space, 0, False
+    while not end and steps < 300:
+        action = rng.uniform(space.low, space.high, (1, space.shape[0])).astype(np.float32)  # none clipped
+        expected, r, end, _, gym_info = own.step(action[0].astype(np.float64))
+        got, fell, x_velocity, y_velocity, terms = in_place.physics(action[0].astype(np.float64))
+        assert np.array_equal(in_place.physics.obs, expected) and got == r and fell == end
+        assert (x_velocity, y_velocity) == (gym_info["x_velocity"], gym_info["y_velocity"])
+        assert terms == {key: gym_info[key] for key in terms} and len(terms) == 4
+        batch.step(action, np.array([0]))
+        assert np.array_equal(obs[0], expected.astype(np.float32)) and terminated[0] == end
+        assert reward[0] == pytest.approx(r, rel=1e-6, abs=1e-6)
+        steps += 1
+    assert end and steps > 5  # an episode that ended by a fall, after steps of its own
 
 
 def test_the_directional_robot_sees_its_direction_and_draws_all_eight_from_the_seeds():

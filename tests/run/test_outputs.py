@@ -208,12 +208,12 @@ def test_a_symlinked_checkpoint_is_refused_and_the_kept_one_read(tmp_path, capsy
 
 def test_a_checkpoint_of_another_format_or_without_a_digest_is_refused_in_one_line(tmp_path):
     path = tmp_path / "checkpoint.pt"
-    torch.save({"format": 3, "generation": 1, "center": torch.zeros(2)}, path)  # as version 0.x wrote it
+    torch.save({"format": FORMAT - 1, "generation": 1, "center": torch.zeros(2)}, path)  # the last version's
     with pytest.raises(CheckpointFormat) as err:
         read_checkpoint(path)
     assert str(err.value) == (
-        f"{path}: the checkpoint is of format 3, written by an earlier version of this framework; this one "
-        f"reads format {FORMAT}"
+        f"{path}: the checkpoint is of format {FORMAT - 1}, written by an earlier version of this framework; "
+        f"this one reads format {FORMAT}"
     )
     torch.save({"format": FORMAT + 1}, path)
     with pytest.raises(CheckpointFormat, match=f"of format {FORMAT + 1}, written by a later version"):

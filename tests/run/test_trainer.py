@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from objectives import Fitness, Novelty
+from qe.algorithm.es import Sampling
 from qe.algorithm.meta import MetaPopulation
 from qe.algorithm.noise import NoiseTable
 from qe.algorithm.open_es import OpenES
@@ -37,17 +38,9 @@ def direct_trainer(strategy_cls=OpenES, generations=4, **strategy_kwargs) -> Tra
         if strategy_kwargs
         else {}
     )
+    sampling = Sampling(population=40, sigma=0.1, center_episodes=2, seed=0, noise=NoiseTable(10_000, seed=1))
     strategy = strategy_cls(
-        **strategy_kwargs,
-        **kwargs,
-        population=40,
-        sigma=0.1,
-        mirrored=True,
-        center_episodes=2,
-        seed=0,
-        noise=NoiseTable(10_000, seed=1),
-        optimizer=ADAM,
-        init_params=task.init_params,
+        init_params=task.init_params, sampling=sampling, optimizer=ADAM, **strategy_kwargs, **kwargs
     )
     ranker = WeightedRanker([1.0, 0.0]) if strategy_kwargs else ScalarRanker(mode="centered_ranks")
     return Trainer(
@@ -127,7 +120,7 @@ def test_checkpoint_holds_each_parts_state(compose_cfg, tmp_path):
     cfg = compose_cfg(*STATEFUL, *POINT_FAST, "output.histogram=false", "env.task.obs_record_prob=0.2")
     trainer = train(cfg, str(tmp_path))
     state = RunOutputs(tmp_path).load_checkpoint()
-    assert state["format"] == 4 and state["generation"] == 3 and state["config"]["seed"] == 0
+    assert state["format"] == 5 and state["generation"] == 3 and state["config"]["seed"] == 0
     assert torch.equal(state["center"], trainer.strategy.center)
     assert (
         state["config"]["objective.objectives.fitness._target_"] == "tests.stateful_objectives.ArchiveBonus"

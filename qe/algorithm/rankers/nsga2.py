@@ -86,7 +86,7 @@ class NSGA2Ranker(Ranker):
 
     objectives = (2, None)
 
-    def __init__(self, normalization: str, crowding: bool) -> None:
+    def __init__(self, normalization: str = "population", crowding: bool = True) -> None:
         self.normalization = checks.choice("normalization", normalization, NORMALIZATIONS)
         self.crowding = checks.boolean("crowding", crowding)
 

@@ -19,7 +19,7 @@ class ScalarRanker(Ranker):
         mode: ``centered_ranks`` or ``raw``.
     """
 
-    def __init__(self, mode: str) -> None:
+    def __init__(self, mode: str = "centered_ranks") -> None:
         self.mode = checks.choice("mode", mode, MODES)
 
     def __call__(self, scores: Tensor) -> Tensor:

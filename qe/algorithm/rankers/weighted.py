@@ -26,7 +26,7 @@ class WeightedRanker(Ranker):
         weights: w_j, one per objective, in the order of the method's objectives.
     """
 
-    def __init__(self, weights: Sequence[float]) -> None:
+    def __init__(self, weights: Sequence[float] = (0.5, 0.5)) -> None:
         w = torch.as_tensor(list(weights), dtype=torch.float64)
         if w.ndim != 1 or not len(w) or not torch.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
             raise checks.refuse("weights", list(weights), "finite numbers >= 0 with a positive sum")
@@ -61,7 +61,7 @@ class AdaptiveWeightedRanker(Ranker):
 
     objectives = (2, 2)
 
-    def __init__(self, delta: float, patience: int, initial_weight: float) -> None:
+    def __init__(self, delta: float = 0.05, patience: int = 10, initial_weight: float = 1.0) -> None:
         if not 0.0 < checks.real("delta", delta) <= 1.0:
             raise checks.refuse("delta", delta, "a number in (0, 1]")
         self.patience = checks.integer("patience", patience, low=1)

@@ -40,14 +40,15 @@ class EnvTask(Task):
     Args:
         make_env: ``make_env(K)`` returns the TorchRL env of K slots (``make_gym_env``, or a project env's
             maker, partially applied).
-        policy: ``MLPPolicy``'s settings (``hidden``, ``activation``, ``output_init_scale``).
-        max_steps: The most env steps of an episode, at least 1.
+        policy: ``MLPPolicy``'s settings (``hidden``, ``activation``, ``output_init_scale``); None: its
+            defaults, the paper's 2 × 256 tanh MLP.
+        max_steps: The most env steps of an episode, at least 1 (the robots' 1000).
         batch_size: The slot count K, an integer at least 1, or ``auto``.
         obs_record_prob: The probability that an episode records its observations, in [0, 1] (the paper's
             0.01).
         extra_keys: The env's reports kept per episode as extras (objectives may read them), among its
             observation spec's keys.
-        obs_norm: ``ObsNormalizer``'s settings (``clip``, ``min_var``).
+        obs_norm: ``ObsNormalizer``'s settings (``clip``, ``min_var``); None: its defaults.
         auto_sizes: The slot counts ``auto`` times.
         calibration_steps: About how many env steps each timing takes.
         calibration_tolerance: How far below the fastest rate, as a fraction in [0, 1), a smaller K may be and
@@ -61,16 +62,16 @@ class EnvTask(Task):
     def __init__(
         self,
         make_env: Callable[[int], EnvBase],
-        policy: dict,
-        max_steps: int,
-        batch_size: int | str,
-        obs_record_prob: float,
-        extra_keys: Sequence[str],
-        obs_norm: dict,
-        auto_sizes: Sequence[int] | None = None,
-        calibration_steps: int | None = None,
-        calibration_tolerance: float | None = None,
-        calibration_rounds: int | None = None,
+        policy: dict | None = None,
+        max_steps: int = 1000,
+        batch_size: int | str = 1,
+        obs_record_prob: float = 0.01,
+        extra_keys: Sequence[str] = (),
+        obs_norm: dict | None = None,
+        auto_sizes: Sequence[int] = (1, 2, 4, 8),
+        calibration_steps: int = 300,
+        calibration_tolerance: float = 0.05,
+        calibration_rounds: int = 4,
     ) -> None:
         auto = batch_size == "auto"
         if not auto and not (checks.is_integer(batch_size) and batch_size >= 1):
@@ -93,10 +94,10 @@ class EnvTask(Task):
         self.name = f"env {getattr(make_env, 'keywords', {}).get('env_id') or type(probe).__name__}"
         obs_dim = vector_size(self.name, "observation", probe.observation_spec["observation"].shape, probe)
         act_dim = vector_size(self.name, "action", probe.action_spec.shape, probe)
-        self.policy = checks.nested("policy", MLPPolicy, obs_dim, act_dim, **policy)
+        self.policy = checks.nested("policy", MLPPolicy, obs_dim, act_dim, **(policy or {}))
         self.obs_dim = obs_dim
         self.bc_dim = int(probe.observation_spec["bc"].shape[-1])
-        self.obs_norm = checks.nested("obs_norm", ObsNormalizer, obs_dim, **obs_norm)
+        self.obs_norm = checks.nested("obs_norm", ObsNormalizer, obs_dim, **(obs_norm or {}))
         self._geometry = getattr(probe, "geometry", None)
         self.calibration: dict[int, float] | None = None  # env steps/s per slot count, if "auto"
         if auto:

@@ -56,7 +56,7 @@ class FunctionTask(Task):
         ValueError: a setting that is not allowed, or an output of the wrong form.
     """
 
-    def __init__(self, fn: str | Callable, dim: int, init_std: float, chunk: int = 4096) -> None:
+    def __init__(self, fn: str | Callable, dim: int, init_std: float = 1.0, chunk: int = 4096) -> None:
         self.dim = checks.integer("dim", dim, low=1)
         self.init_std = checks.real("init_std", init_std, low=0.0)  # 0: θ0 = 0
         self.chunk = checks.integer("chunk", chunk, low=1)

@@ -73,15 +73,15 @@ class WandbLogger(Logger):
 
     def __init__(
         self,
-        project: str,
-        entity: str | None,
-        group: str | None,
-        name: str | None,
-        tags: Sequence[str],
-        mode: str,
-        log_checkpoint: bool,
-        dir: str | None,
-        init_timeout_s: float,
+        project: str = "qe-es",
+        entity: str | None = None,
+        group: str | None = None,
+        name: str | None = None,
+        tags: Sequence[str] = (),
+        mode: str = "offline",
+        log_checkpoint: bool = True,
+        dir: str | None = None,
+        init_timeout_s: float = 30,
     ) -> None:
         self.mode = checks.choice("mode", mode, MODES)
         self.init_timeout_s = checks.real("init_timeout_s", init_timeout_s, low=0.0, strict=True)

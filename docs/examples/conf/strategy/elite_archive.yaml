@@ -1,7 +1,4 @@
 # A MAP-Elites grid of policies choosing where ES searches next (docs/examples/elite_archive.py).
-defaults:
-  - es
-  - _self_
 _target_: docs.examples.elite_archive.EliteArchive
 cells: 10
 extent: 40.0
