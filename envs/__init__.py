@@ -1,13 +1,13 @@
 """Environments of the framework, registered with gymnasium on import.
 
-PyBullet robots (the paper's tasks, ``envs.bullet``): ``qe/Ant-v0``, ``qe/Humanoid-v0``,
+PyBullet robots (the paper's tasks, ``qe.envs.bullet``): ``qe/Ant-v0``, ``qe/Humanoid-v0``,
 ``qe/DirectionalAnt-v0``, ``qe/DirectionalHumanoid-v0``, ``qe/DeceptiveAnt-v0``, ``qe/DeceptiveHumanoid-v0``.
-MuJoCo robots (gymnasium's ``Ant-v5`` and ``Humanoid-v5`` with the same semantics, ``envs.mujoco``; the
+MuJoCo robots (gymnasium's ``Ant-v5`` and ``Humanoid-v5`` with the same semantics, ``qe.envs.mujoco``; the
 ``[mujoco]`` extra): ``qe/MujocoAnt-v0``, ``qe/MujocoHumanoid-v0``, ``qe/DirectionalMujocoAnt-v0``,
 ``qe/DirectionalMujocoHumanoid-v0``, ``qe/DeceptiveMujocoHumanoid-v0``, ``qe/MujocoAntMaze-v0``.
-Point robots (fast, vectorised, ``envs.point``): ``PointEnv`` (TorchRL, a batch of robots) and gymnasium ids
-``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``: the robot of ``PointWorld``'s defaults
-(the configs' robot), the last in ``PAPER_TRAP``. Nothing here reads a config file.
+Point robots (fast, vectorised, ``qe.envs.point``): ``PointEnv`` (TorchRL, a batch of robots) and
+gymnasium ids ``qe/Point-v0``, ``qe/DirectionalPoint-v0``, ``qe/DeceptivePoint-v0``: the robot of
+``PointWorld``'s defaults (the configs' robot), the last in ``PAPER_TRAP``. Nothing here reads a config file.
 """
 
 import inspect
@@ -39,8 +39,8 @@ def paper_trap() -> TrapShape:
     return PAPER_TRAP
 
 
-_POINT = "envs.point:PointGymEnv"
-_WALKER = "envs.bullet.walker:WalkerEnv"
+_POINT = "qe.envs.point:PointGymEnv"
+_WALKER = "qe.envs.bullet.walker:WalkerEnv"
 _IDS = {
     "qe/Point-v0": (_POINT, point_robot()),
     "qe/DirectionalPoint-v0": (_POINT, point_robot(directional=True)),
@@ -50,7 +50,7 @@ for _robot in ("Ant", "Humanoid"):
     _IDS[f"qe/{_robot}-v0"] = (_WALKER, {"robot": _robot.lower()})
     _IDS[f"qe/Directional{_robot}-v0"] = (_WALKER, {"robot": _robot.lower(), "directional": True})
     _IDS[f"qe/Deceptive{_robot}-v0"] = (_WALKER, {"robot": _robot.lower(), "deceptive": True})
-_MUJOCO = "envs.mujoco:MujocoTask"  # gymnasium's MuJoCo robots: needs the [mujoco] extra when made
+_MUJOCO = "qe.envs.mujoco:MujocoTask"  # gymnasium's MuJoCo robots: needs the [mujoco] extra when made
 for _robot in ("Ant", "Humanoid"):
     _IDS[f"qe/Mujoco{_robot}-v0"] = (_MUJOCO, {"robot": _robot.lower()})
     _IDS[f"qe/DirectionalMujoco{_robot}-v0"] = (_MUJOCO, {"robot": _robot.lower(), "directional": True})

@@ -1,6 +1,6 @@
 """Example function tasks: callables from (P, D) parameter vectors to fitness (P,) and BC (P, d).
 
-Use one with ``env=function env.fn=envs.functions:sphere env.dim=10``, or write your own with the
+Use one with ``env=function env.fn=qe.envs.functions:sphere env.dim=10``, or write your own with the
 same signature.
 """
 

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 import re
 from collections.abc import Iterable
 from typing import Any
+
+import numpy as np
 
 
 def refuse(name: str, value: Any, allowed: str) -> ValueError:
@@ -30,15 +33,15 @@ def refuse(name: str, value: Any, allowed: str) -> ValueError:
 
 
 def is_integer(value: Any) -> bool:
-    """Whether ``value`` is an int and not a bool.
+    """Whether ``value`` is an integer (a Python or numpy one) and not a bool.
 
     Args:
         value: any value.
 
     Returns:
-        True for an int that is not a bool.
+        True for an integer that is not a bool.
     """
-    return isinstance(value, int) and not isinstance(value, bool)
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
 def integer(name: str, value: Any, low: int | None = None) -> int:
@@ -50,14 +53,14 @@ def integer(name: str, value: Any, low: int | None = None) -> int:
         low: the least value allowed; None: no bound.
 
     Returns:
-        ``value``.
+        ``value``, as a Python int.
 
     Raises:
-        ValueError: ``value`` is not an int, is a bool, or is below ``low``.
+        ValueError: ``value`` is not an integer, is a bool, or is below ``low``.
     """
     if not is_integer(value) or (low is not None and value < low):
         raise refuse(name, value, "an integer" + (f" >= {low}" if low is not None else ""))
-    return value
+    return int(value)
 
 
 def real(name: str, value: Any, low: float | None = None, strict: bool = False) -> float:
@@ -75,7 +78,11 @@ def real(name: str, value: Any, low: float | None = None, strict: bool = False) 
     Raises:
         ValueError: ``value`` is not a finite number, is a bool, or is out of bounds.
     """
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+    try:
+        ok = ok and math.isfinite(value)
+    except OverflowError:  # an integer too large for a float (10**400)
+        ok = False
     if ok and low is not None:
         ok = value > low if strict else value >= low
     if not ok:

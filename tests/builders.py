@@ -1,6 +1,6 @@
 """Parts with the settings the configs give them, for tests that build parts directly."""
 
-from envs import paper_trap, point_robot
+from qe.envs import paper_trap, point_robot
 from qe.evaluation.tasks import EnvTask
 
 OBS_NORM = {"clip": 5.0, "min_var": 0.01}  # conf/config.yaml's obs_norm

@@ -9,7 +9,9 @@ from pathlib import Path
 from qe.run.identity import CODE_PACKAGES, sources_digest
 from tests.conftest import ROOT
 
-COPIED = (*CODE_PACKAGES, "conf", "train.py", "pyproject.toml")  # what a run of train.py imports and reads
+# What a run of train.py imports and reads: qe (its links to objectives/, envs/ and conf/ kept as links),
+# the folders they point to, train.py and pyproject.toml.
+COPIED = (*CODE_PACKAGES, "objectives", "envs", "conf", "train.py", "pyproject.toml")
 EDITED = "qe/shaping.py"
 DOCSTRING = '"""Rank-based fitness shaping shared by objectives and rankers."""'
 EDITED_DOCSTRING = '"""Rank-based fitness shaping shared by objectives and rankers (edited)."""'
@@ -22,7 +24,7 @@ def other_checkout(where: Path, edit: tuple[str, str] | None = (DOCSTRING, EDITE
     for name in COPIED:
         source = ROOT / name
         if source.is_dir():
-            shutil.copytree(source, where / name, ignore=shutil.ignore_patterns("__pycache__"))
+            shutil.copytree(source, where / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
         else:
             shutil.copy2(source, where / name)
     if edit is not None:

@@ -12,7 +12,7 @@ os.environ.setdefault("WANDB_MODE", "offline")
 
 
 def _method(name: str):
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         return compose("config", overrides=[f"objective={name}"])
 
 
@@ -45,7 +45,7 @@ POINT_FAST = [*FAST, "env.task.batch_size=66"]
 @pytest.fixture
 def compose_cfg():
     def _compose(*overrides: str):
-        with initialize_config_module("conf", version_base="1.3"):
+        with initialize_config_module("qe.conf", version_base="1.3"):
             return compose("config", overrides=list(overrides))
 
     return _compose

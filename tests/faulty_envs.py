@@ -5,8 +5,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import register
 
-from envs import point_robot
-from envs.point import PointGymEnv
+from qe.envs import point_robot
+from qe.envs.point import PointGymEnv
 
 
 class FaultyPointEnv(PointGymEnv):

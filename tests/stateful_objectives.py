@@ -2,7 +2,7 @@
 
 import torch
 
-from objectives import Objective
+from qe.objectives import Objective
 
 
 class ArchiveBonus(Objective):

@@ -1,5 +1,5 @@
 # Shared by the MuJoCo robot envs (env/mujoco_ant.yaml and the others; `pip install -e '.[mujoco]'`):
-# gymnasium's Ant-v5 and Humanoid-v5 with the paper's task semantics (envs.mujoco.MujocoTask), K copies
+# gymnasium's Ant-v5 and Humanoid-v5 with the paper's task semantics (qe.envs.mujoco.MujocoTask), K copies
 # stepped behind one TorchRL env, with the paper's 2 × 256 tanh policy. gymnasium.make gets env.kwargs
 # (+env.kwargs.terminate_when_unhealthy=false).
 defaults:

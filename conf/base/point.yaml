@@ -7,7 +7,7 @@ paper_generations: 200
 task:
   _target_: qe.evaluation.tasks.EnvTask
   make_env:
-    _target_: envs.PointEnv
+    _target_: qe.envs.PointEnv
     _partial_: true
     dynamics: soft_reversing_unicycle  # soft_reversing_unicycle: hard speed limits, a reverse gear, softsign controls | reversing_unicycle: the same with clipped controls | clamped_unicycle: hard limits, no reverse (rests under a negative throttle; the earlier studies') | unicycle: tanh controls, speed with momentum both ways | velocity: the earliest free robot
     max_steps: 350        # steps per episode; the reach is max_steps × speed = 35 m, the paper's Humanoid's walk

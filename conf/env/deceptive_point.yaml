@@ -9,7 +9,7 @@ name: deceptive_point
 task:
   make_env:
     trap:
-      _target_: envs.TrapShape
+      _target_: qe.envs.TrapShape
       opening: 0.0714286     # side walls start at x = 0.0714 × reach (2.5 / 35) ...
       depth: 0.0857143       # ... and end at the front wall, 0.0857 × reach further (3 / 35)
       width: 0.0857143       # the walls are 0.0857 × reach apart (3 / 35): width / reach ≈ 0.09, as the paper's

@@ -1,6 +1,6 @@
 # A function task: env.fn names a callable from (P, D) parameters to {"fitness": (P,), "bc": (P, d)}.
 name: function
-fn: envs.functions:sphere
+fn: qe.envs.functions:sphere
 dim: 10
 init_std: 1.0
 paper_generations: 200

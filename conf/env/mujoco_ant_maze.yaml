@@ -1,4 +1,4 @@
-# ME-ES's Ant maze on gymnasium's MuJoCo Ant-v5 (envs.mujoco.ANT_MAZE: the arena and three inner walls, the
+# ME-ES's Ant maze on gymnasium's MuJoCo Ant-v5 (qe.envs.mujoco.ANT_MAZE: the arena and three inner walls, the
 # torso starting at (−25, −25), the goal at (35, −25) behind two walls): fitness = −(final distance to the
 # goal), BC = final torso (x, y); 3,000 steps of 0.025 s, never ending early (ME-ES's settings).
 defaults:
@@ -8,7 +8,7 @@ name: mujoco_ant_maze
 id: qe/MujocoAntMaze-v0
 paper_generations: 1000   # ME-ES's: 100 parents × 10 ES generations
 task:
-  max_steps: 3000         # the maze's own time limit (envs.mujoco.MAZE_STEPS) ends episodes at the same step
+  max_steps: 3000         # the maze's own time limit (qe.envs.mujoco.MAZE_STEPS) ends episodes at the same step
 archive:                  # ME-ES's maze grid: 10 × 10 cells over [−40, 40]²
   dims: [10, 10]
   ranges: [[-40, 40], [-40, 40]]

@@ -8,9 +8,9 @@ its offspring exactly as a run that never stopped.
 import torch
 from torch import Tensor
 
-from objectives import Objective
 from qe import checks
 from qe.evaluation.records import Evaluation
+from qe.objectives import Objective
 
 
 class ArchiveBonus(Objective):

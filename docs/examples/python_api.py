@@ -1,14 +1,14 @@
 """QE-ES from a Python script, no Hydra: build the parts, then the ask → evaluate → tell loop."""
 
-from objectives import Fitness, VarianceEvolvability
 from qe.algorithm.es import Sampling
 from qe.algorithm.open_es import OpenES
 from qe.algorithm.rankers import NSGA2Ranker
 from qe.algorithm.selection import Selection
 from qe.evaluation.tasks import FunctionTask
+from qe.objectives import Fitness, VarianceEvolvability
 from qe.run.evaluator import Evaluator
 
-task = FunctionTask("envs.functions:sphere", dim=10)  # fitness −‖θ − 1‖², BC (θ_0, θ_1)
+task = FunctionTask("qe.envs.functions:sphere", dim=10)  # fitness −‖θ − 1‖², BC (θ_0, θ_1)
 strategy = OpenES(task.init_params, Sampling(population=200, seed=0))  # σ 0.02, Adam: the paper's
 selection = Selection({"fitness": Fitness(), "evolvability": VarianceEvolvability()}, NSGA2Ranker())
 evaluator = Evaluator(task)  # this process; a torch.distributed group's ranks share the work alike

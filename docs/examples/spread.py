@@ -2,7 +2,7 @@
 
 from torch import Tensor
 
-from objectives import Objective
+from qe.objectives import Objective
 
 
 class Spread(Objective):

@@ -15,7 +15,7 @@ from dataclasses import replace
 import gymnasium as gym
 from torch import Tensor
 
-from envs.bullet.robots import ANT
+from qe.envs.bullet.robots import ANT
 
 
 def rosenbrock(params: Tensor) -> dict[str, Tensor]:
@@ -28,5 +28,5 @@ def rosenbrock(params: Tensor) -> dict[str, Tensor]:
 LOW_POWER_ANT = replace(ANT, name="low_power_ant", power=tuple(0.6 * p for p in ANT.power))
 
 if "examples/LowPowerAnt-v0" not in gym.registry:
-    gym.register("examples/LowPowerAnt-v0", entry_point="envs.bullet.walker:WalkerEnv",
+    gym.register("examples/LowPowerAnt-v0", entry_point="qe.envs.bullet.walker:WalkerEnv",
                  kwargs={"robot": LOW_POWER_ANT})  # fmt: skip

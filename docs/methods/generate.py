@@ -130,13 +130,13 @@ STRATEGY_KEYS: dict[str, dict[str, str]] = {
         "archive_status": "the last offer to the grid: 0 kept out, 1 replaced an elite, 2 a new cell",
     },
 }
-OBJECTIVE_KEYS = {"objectives.Novelty": {"archive_size": "entries in the novelty archive A"}}
+OBJECTIVE_KEYS = {"qe.objectives.Novelty": {"archive_size": "entries in the novelty archive A"}}
 RANKER_KEYS = {"qe.algorithm.rankers.AdaptiveWeightedRanker": {"fitness_weight": "the weight w of fitness"}}
 
 
 def composed(name: str) -> DictConfig:
     """The run config of ``python train.py objective=<name>``, composed by Hydra."""
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         return compose("config", overrides=[f"objective={name}"])
 
 

@@ -21,12 +21,12 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from envs.point import PointState, PointWorld, TrapShape
 from qe.algorithm.rankers.nsga2 import NSGA2Ranker, crowding_distance, pareto_fronts
 from qe.analysis.outcomes import MOSTLY, selection_of, wilson
 from qe.analysis.render import centre_policy
 from qe.analysis.runs import NoRuns, Run, find_runs
 from qe.analysis.trust import rebuild
+from qe.envs.point import PointState, PointWorld, TrapShape
 from qe.evaluation.records import Evaluation
 from qe.run.outputs import read_checkpoint
 

@@ -3,19 +3,19 @@
 
 One job a module:
 
-- ``envs.mujoco.model``: the tasks' walls (``CONTI_TRAP``, ``ANT_MAZE``) and gymnasium's model XML with them
-  added (``walled_xml``);
-- ``envs.mujoco.gymnasium_settings``: what gymnasium's env was made with, read from its private attributes
+- ``qe.envs.mujoco.model``: the tasks' walls (``CONTI_TRAP``, ``ANT_MAZE``) and gymnasium's model XML
+  with them added (``walled_xml``);
+- ``qe.envs.mujoco.gymnasium_settings``: what gymnasium's env was made with, read from its private attributes
   in that one place (``GymnasiumSettings``), for the versions tested;
-- ``envs.mujoco.step``: one world's step, ``InPlaceStep`` (gymnasium's ``step`` computed on buffers made
+- ``qe.envs.mujoco.step``: one world's step, ``InPlaceStep`` (gymnasium's ``step`` computed on buffers made
   once: the same numbers without its per-step Python), and the task's fitness (``outcome``);
-- ``envs.mujoco.task``: ``MujocoTask``, the gymnasium env reporting the task's ``fitness``, ``bc`` and
+- ``qe.envs.mujoco.task``: ``MujocoTask``, the gymnasium env reporting the task's ``fitness``, ``bc`` and
   ``escaped``;
-- ``envs.mujoco.batch``: ``MujocoBatch``, K tasks in the training loop's ``BatchedGymEnv`` stepped as one
+- ``qe.envs.mujoco.batch``: ``MujocoBatch``, K tasks in the training loop's ``BatchedGymEnv`` stepped as one
   (two compiled passes around the K worlds' physics).
 
 This package re-exports their public names, the import path users, the configs' comments and the gymnasium
-ids use (``envs.mujoco:MujocoTask``); each is defined in its module alone.
+ids use (``qe.envs.mujoco:MujocoTask``); each is defined in its module alone.
 """
 
 import os

@@ -2,8 +2,8 @@
 physics, writing every slot's observation, task keys, reward and ends into the caller's buffers.
 
 The passes call ``step.centre_of_mass`` and ``step.outcome`` (one definition for both steps) and
-``envs.kernels.clip``; numba's cache checks only this file's own date, so an edit there is seen here once the
-cache is cleared (``envs/mujoco/__pycache__``) or this file is touched.
+``qe.envs.kernels.clip``; numba's cache checks only this file's own date, so an edit there is seen here
+once the cache is cleared (``envs/mujoco/__pycache__``) or this file is touched.
 """
 
 from __future__ import annotations

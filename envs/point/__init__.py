@@ -8,16 +8,16 @@ progress: going straight ends at the trap's front wall, and escaping needs a det
 
 One job a module:
 
-- ``envs.point.trap``: the trap's geometry (``TrapShape``, ``Trap``, ``PAPER_TRAP``);
-- ``envs.point.dynamics``: the five dynamics (``DYNAMICS``) and the compiled step of K robots, walls
+- ``qe.envs.point.trap``: the trap's geometry (``TrapShape``, ``Trap``, ``PAPER_TRAP``);
+- ``qe.envs.point.dynamics``: the five dynamics (``DYNAMICS``) and the compiled step of K robots, walls
   included;
-- ``envs.point.world``: the robots' state (``PointState``) and world (``PointWorld``, whose signature holds
+- ``qe.envs.point.world``: the robots' state (``PointState``) and world (``PointWorld``, whose signature holds
   the configs' defaults);
-- ``envs.point.torchrl_env``: ``PointEnv``, a TorchRL env over a batch of robots (one per offspring);
-- ``envs.point.gym_env``: ``PointGymEnv``, the same robot as a single gymnasium env.
+- ``qe.envs.point.torchrl_env``: ``PointEnv``, a TorchRL env over a batch of robots (one per offspring);
+- ``qe.envs.point.gym_env``: ``PointGymEnv``, the same robot as a single gymnasium env.
 
 This package re-exports their public names, the import path users and the docs use
-(``from envs.point import PointWorld``); each is defined in its module alone.
+(``from qe.envs.point import PointWorld``); each is defined in its module alone.
 """
 
 from .dynamics import DYNAMICS, SATURATION, UNBOUNDED, UNICYCLES

@@ -1,5 +1,5 @@
 """The point robot's U-shaped trap: its shape in units of the reach and its walls in metres (what the walls do
-to a move is the compiled step's, ``envs.point.dynamics``).
+to a move is the compiled step's, ``qe.envs.point.dynamics``).
 
 The trap is open towards the start and stands in the way of straight progress: going straight ends at its
 front wall, and escaping needs a detour sideways first. ``PAPER_TRAP`` is the paper's proportions.

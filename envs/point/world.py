@@ -113,7 +113,7 @@ class PointWorld:
     Args:
         max_steps: the steps of an episode, at least 1.
         speed: the top speed, in metres a step, above 0 (below ``wall_thickness`` with a trap).
-        dynamics: one of ``DYNAMICS`` (``envs.point.dynamics``).
+        dynamics: one of ``DYNAMICS`` (``qe.envs.point.dynamics``).
         accel: a unicycle's change of speed: the relaxation rate towards the throttle's speed (``unicycle``:
             0.01 is a 10-step time constant), or the most a step (the clamped and reversing ones); above 0.
         turn_rate: a unicycle's turn, in radians a step at full steer, above 0 (0.05: a quarter turn takes

@@ -36,9 +36,9 @@ import torch
 from ribs.archives import ArchiveBase
 from torch import Tensor
 
-from objectives import Novelty
 from qe import checks
 from qe.evaluation.records import Evaluation, valid_mask
+from qe.objectives import Novelty
 from qe.seeding import AGENT_STREAM, generator
 
 from . import archive as archives

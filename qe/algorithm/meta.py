@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from objectives import Novelty
 from qe import checks
 from qe.evaluation.records import Evaluation, valid_mask
+from qe.objectives import Novelty
 from qe.seeding import AGENT_STREAM, generator
 
 from .es import (

@@ -17,8 +17,8 @@ from collections.abc import Mapping, Sequence
 import torch
 from torch import Tensor
 
-from objectives import Objective
 from qe.evaluation.records import Evaluation, valid_mask
+from qe.objectives import Objective
 from qe.parts import Generation, Part, Run, RunEnd
 
 from .rankers.base import Ranker
@@ -66,7 +66,9 @@ class Selection(Part):
             raise ValueError("objectives={} is not allowed; it must name at least one objective")
         for name, obj in objectives.items():
             if not isinstance(obj, Objective):
-                raise ValueError(f"objectives.{name} is a {type(obj).__name__}, not an objectives.Objective")
+                raise ValueError(
+                    f"objectives.{name} is a {type(obj).__name__}, not a qe.objectives.Objective"
+                )
         if not isinstance(ranker, Ranker):
             raise ValueError(f"ranker is a {type(ranker).__name__}, not a qe.algorithm.rankers.Ranker")
         self.objectives, self.ranker = dict(objectives), ranker

@@ -23,7 +23,7 @@ from gymnasium.envs.registration import load_env_creator
 from omegaconf import OmegaConf
 from PIL import Image
 
-import envs  # noqa: F401  (registers the gymnasium ids)
+import qe.envs  # noqa: F401  (registers the gymnasium ids)
 from qe.evaluation.obs_norm import ObsNormalizer
 from qe.evaluation.policy import BoundPolicy, MLPPolicy
 from qe.run.files import UnsafeFile, read_yaml, write_atomic

@@ -31,7 +31,7 @@ REFERENCE = re.compile(r"\$\{([\w.]+)\}")
 #: ``_target_``, the key, the value that gives what such a run did), filled into an older run's config
 ADDED = (
     ("objective.ranker", "qe.algorithm.rankers.NSGA2Ranker", "crowding", True),
-    ("env.task.make_env", "envs.PointEnv", "diagnostics", True),
+    ("env.task.make_env", "qe.envs.PointEnv", "diagnostics", True),
 )
 
 

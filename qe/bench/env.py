@@ -17,12 +17,12 @@ import json
 import time
 
 import numpy as np
-import pybullet
+import pybullet  # noqa: I001
 import torch
 
-import envs
-from envs.bullet import WalkerEnv
-from envs.bullet.walker import TIMESTEP
+import qe.envs
+from qe.envs.bullet import WalkerEnv  # before pybullet: it imports pybullet quietly
+from qe.envs.bullet.walker import TIMESTEP
 from qe.evaluation.tasks import make_gym_env, make_torchrl_gym_env
 
 HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None  # the [mujoco] extra: its robots measured too
@@ -139,7 +139,7 @@ def measure_mujoco(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     a one-env ``BatchedGymEnv``'s step, with falls not ending episodes.
 
     Args:
-        env_id: one of ``envs.MUJOCO_IDS``.
+        env_id: one of ``qe.envs.MUJOCO_IDS``.
         steps: steps per timing.
         rounds: the interleaved rounds.
         resets: resets timed.
@@ -149,9 +149,9 @@ def measure_mujoco(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     """
     import mujoco
 
-    from envs.mujoco import MujocoTask
+    from qe.envs.mujoco import MujocoTask
 
-    kwargs = dict(envs.registry_kwargs(env_id), terminate_when_unhealthy=False, max_episode_steps=10**9)
+    kwargs = dict(qe.envs.registry_kwargs(env_id), terminate_when_unhealthy=False, max_episode_steps=10**9)
     bare_env, own = MujocoTask(**kwargs), MujocoTask(**kwargs)
     gym_kwargs = {"terminate_when_unhealthy": False, "max_episode_steps": 10**9}
     wrapped = make_gym_env(1, env_id, ("fitness", "bc"), gym_kwargs=gym_kwargs)
@@ -176,7 +176,7 @@ def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     ``GymEnv`` step, with falls not ending episodes.
 
     Args:
-        env_id: one of ``envs.BULLET_IDS``.
+        env_id: one of ``qe.envs.BULLET_IDS``.
         steps: steps per timing.
         rounds: the interleaved rounds.
         resets: resets timed.
@@ -184,14 +184,14 @@ def measure(env_id: str, steps: int, rounds: int, resets: int) -> dict:
     Returns:
         ``figures`` of the robot.
     """
-    kwargs = dict(envs.registry_kwargs(env_id), terminate_on_fall=False, max_steps=10**9)
+    kwargs = dict(qe.envs.registry_kwargs(env_id), terminate_on_fall=False, max_steps=10**9)
     bare_env = WalkerEnv(**kwargs)
     own = WalkerEnv(**kwargs)
     wrapped = make_torchrl_gym_env(
         1,
         env_id,
         ("fitness", "bc"),
-        **{k: v for k, v in kwargs.items() if k not in envs.registry_kwargs(env_id)},
+        **{k: v for k, v in kwargs.items() if k not in qe.envs.registry_kwargs(env_id)},
     )
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (steps, own.action_space.shape[0]))
@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best counts")
     parser.add_argument("--resets", type=int, default=200)
     parser.add_argument(
-        "--envs", nargs="*", default=envs.BULLET_IDS + (envs.MUJOCO_IDS if HAS_MUJOCO else [])
+        "--envs", nargs="*", default=qe.envs.BULLET_IDS + (qe.envs.MUJOCO_IDS if HAS_MUJOCO else [])
     )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -233,7 +233,7 @@ def main(argv: list[str] | None = None) -> dict:
     columns = ["bare/s", "env/s", "torchrl/s", "env/bare", "trl/bare", "reset ms", "sim s/s"]
     print(f"{'env':28s} " + " ".join(f"{c:>9s}" for c in columns))
     for env_id in args.envs:
-        mujoco_robot = env_id in envs.MUJOCO_IDS
+        mujoco_robot = env_id in qe.envs.MUJOCO_IDS
         r = (measure_mujoco if mujoco_robot else measure)(env_id, args.steps, args.rounds, args.resets)
         results[env_id] = r
         rates = [r["bare_steps_per_s"], r["env_steps_per_s"], r["torchrl_steps_per_s"]]

@@ -1,6 +1,6 @@
 """Novelty at paper scale: ``python -m qe.bench novelty``.
 
-Times ``objectives.Novelty`` (scipy's exact k-d tree) against plain torch (``torch.cdist`` in chunks of
+Times ``qe.objectives.Novelty`` (scipy's exact k-d tree) against plain torch (``torch.cdist`` in chunks of
 2,048 queries, then ``topk``) on the same P BCs against archives of N entries, k = 10, one core, in one run;
 checks that both give the same novelty. Prints a table, then one JSON line.
 """
@@ -13,7 +13,7 @@ import time
 
 import torch
 
-from objectives import Novelty
+from qe.objectives import Novelty
 
 
 def torch_novelty(bc: torch.Tensor, archive: torch.Tensor, k: int, chunk: int = 2048) -> torch.Tensor:

@@ -39,7 +39,7 @@ def make_ant(**kwargs):
     """
     import gymnasium as gym
 
-    import envs  # noqa: F401
+    import qe.envs  # noqa: F401
 
     return gym.make(ENV_ID, terminate_on_fall=False, **kwargs)
 
@@ -92,7 +92,7 @@ def ours_rate(args) -> float:
         "logger=local", "sigma=0.02", f"env.task.max_steps={args.steps}",
         "+env.task.make_env.terminate_on_fall=false",
     ]  # fmt: skip
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
         rows = train(cfg, run_dir).outputs.read_metrics()

@@ -46,7 +46,7 @@ def default_task(overrides: list[str] = ()):
     Returns:
         (DictConfig): The composed config.
     """
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         return compose("config", overrides=["logger=local", "progress=false", *overrides])
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import threadpoolctl
 import torch
 
-from envs.bullet import WalkerEnv
+from qe.envs.bullet import WalkerEnv
 from qe.evaluation.policy import MLPPolicy
 
 ROBOTS = ("ant", "humanoid")

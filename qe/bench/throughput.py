@@ -37,15 +37,15 @@ import numpy as np
 import torch
 from hydra import compose, initialize_config_module
 
-import envs
-from envs.bullet import WalkerEnv
-from objectives import Fitness, VarianceEvolvability
+import qe.envs
 from qe.algorithm.es import Sampling
 from qe.algorithm.open_es import OpenES
 from qe.algorithm.rankers import NSGA2Ranker
 from qe.algorithm.selection import Selection
+from qe.envs.bullet import WalkerEnv
 from qe.evaluation.records import Evaluation
 from qe.evaluation.tasks.gym import BatchedGymEnv
+from qe.objectives import Fitness, VarianceEvolvability
 from qe.run.launch import train
 from qe.run.trainer import population_metrics
 from qe.seeding import RECORD_STREAM, episode_seeds, generator
@@ -135,9 +135,9 @@ class BareMujoco:
     def __init__(self, robot: str) -> None:
         import mujoco
 
-        from envs.mujoco import MujocoTask
+        from qe.envs.mujoco import MujocoTask
 
-        kwargs = dict(envs.registry_kwargs(env_id(robot)))
+        kwargs = dict(qe.envs.registry_kwargs(env_id(robot)))
         self._env = MujocoTask(**kwargs, terminate_when_unhealthy=False, max_episode_steps=10**9)
         inner = self._env.unwrapped
         self._model, self._data, self._skip = inner.model, inner.data, inner.frame_skip
@@ -171,7 +171,7 @@ def env_id(robot: str) -> str:
     Returns:
         The id (``qe/Ant-v0``).
     """
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         return str(compose("config", overrides=[f"env={robot}"]).env.id)
 
 
@@ -184,7 +184,7 @@ def is_mujoco(robot: str) -> bool:
     Returns:
         True for a MuJoCo robot.
     """
-    return env_id(robot) in envs.MUJOCO_IDS
+    return env_id(robot) in qe.envs.MUJOCO_IDS
 
 
 def physics(robot: str):
@@ -269,7 +269,7 @@ def training_rate(
         f"generations={generations}", "center_episodes=2", "progress=false", "output.histogram=false",
         "logger=local", f"env.task.batch_size={batch}", *no_falls, f"env.task.max_steps={steps}", *extra,
     ]  # fmt: skip
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
         trainer = train(cfg, run_dir)
@@ -341,7 +341,7 @@ def paper_population_bytes(workers: int = 2, population: int = 10_000) -> float:
         "objective=quality_evolvability", "env=deceptive_point", f"workers={workers}",
         f"population={population}", "generations=1", "progress=false", "output.histogram=false",
     ]  # fmt: skip
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
         return bytes_sent(train(cfg, run_dir), workers)

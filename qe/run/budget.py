@@ -62,12 +62,15 @@ def refuse_if_too_large(items: dict[str, tuple[float, str]], processes: int) -> 
     if available is None or per_process * processes <= available:
         return
     parts = ", ".join(f"{name} {size / GB:.2f} GB" for name, (size, _) in items.items() if size >= 0.005 * GB)
-    total = f"{processes} processes need {per_process * processes / GB:.1f} GB" if processes > 1 else "it"
     largest = max(items.values())[1]
-    raise ValueError(
-        f"a generation needs about {per_process / GB:.1f} GB per process ({parts}); {total}, and this "
-        f"machine has {available / GB:.1f} GB available: lower {largest}"
-    )
+    if processes > 1:
+        need = (
+            f"a generation needs about {per_process / GB:.1f} GB per process ({parts}); {processes} "
+            f"processes need {per_process * processes / GB:.1f} GB"
+        )
+    else:
+        need = f"a generation needs about {per_process / GB:.1f} GB ({parts})"
+    raise ValueError(f"{need}, and this machine has {available / GB:.1f} GB available: lower {largest}")
 
 
 def check_generation(

@@ -62,7 +62,7 @@ def concurrent_jobs() -> int:
     return jobs_at_once(n_jobs, os.cpu_count() or 1)
 
 
-@hydra.main(config_path="pkg://conf", config_name="config", version_base="1.3")
+@hydra.main(config_path="pkg://qe.conf", config_name="config", version_base="1.3")
 def _app(cfg: DictConfig) -> None:
     try:
         check_top_level(cfg)  # a mistyped key is refused before the run's modules load (below)
@@ -220,9 +220,9 @@ def check_conf_package() -> None:
         ConfigError: Another ``conf`` hides them (a ``conf/`` of one's own in a folder on ``PYTHONPATH``,
             found first), naming it.
     """
-    if files("conf").joinpath("config.yaml").is_file():
+    if files("qe.conf").joinpath("config.yaml").is_file():
         return
-    where = ", ".join(str(p) for p in importlib.import_module("conf").__path__)
+    where = ", ".join(str(p) for p in importlib.import_module("qe.conf").__path__)
     raise ConfigError(
         f"the package 'conf' Python imports is {where}, which hides this project's configs (it holds no "
         "config.yaml): rename that folder or take its parent off PYTHONPATH"

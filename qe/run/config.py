@@ -33,7 +33,7 @@ def primary() -> dict:
     Returns:
         The file's content as a plain dict.
     """
-    return OmegaConf.to_container(OmegaConf.create(files("conf").joinpath("config.yaml").read_text()))
+    return OmegaConf.to_container(OmegaConf.create(files("qe.conf").joinpath("config.yaml").read_text()))
 
 
 @cache
@@ -58,7 +58,7 @@ def group_folders(group: str, searchpath: Iterable[str] = ()) -> list:
     Returns:
         The folders (paths or importlib resources), the project's first.
     """
-    folders = [files("conf").joinpath(group)]
+    folders = [files("qe.conf").joinpath(group)]
     for entry in searchpath:
         scheme, _, where = entry.partition("://")
         if scheme == "file":
@@ -181,7 +181,7 @@ def conf_targets(folder: str = "") -> tuple[str, ...]:
     Returns:
         The targets, sorted.
     """
-    root = files("conf").joinpath(folder) if folder else files("conf")
+    root = files("qe.conf").joinpath(folder) if folder else files("qe.conf")
     found = set()
     for path in _yaml_files(root):
         raw = OmegaConf.to_container(OmegaConf.create(path.read_text()), resolve=False)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib.util
+import os
 import re
 from collections.abc import Iterable
 from pathlib import Path
@@ -132,9 +133,10 @@ def rank_identity(cfg: DictConfig) -> dict[str, Any]:
     return {**run_identity(cfg), **{k: OmegaConf.select(cfg, k) for k in SHARED_BY_RANKS}}
 
 
-# The packages whose sources are a run's code. conf/'s YAML is left out: what it sets reaches the run as its
-# config, which ``run_identity`` compares already.
-CODE_PACKAGES = ("qe", "objectives", "envs")
+# The packages whose sources are a run's code: qe, with qe.objectives and qe.envs inside it (in a checkout,
+# links to the top-level objectives/ and envs/, followed). conf/'s YAML is left out: what it sets reaches the
+# run as its config, which ``run_identity`` compares already.
+CODE_PACKAGES = ("qe",)
 DISTRIBUTION = "qe-es"  # the name the version is published under (pyproject.toml)
 SOURCE_DIGEST_CHARS = 12  # hex digits of the sources' sha256 that the identity keeps
 
@@ -152,10 +154,16 @@ def sources_digest(roots: Iterable[Path]) -> str:
     """
     files = {}
     for root in roots:
-        for path in root.rglob("*.py"):
-            rel = path.relative_to(root.parent)
-            if path.is_file() and all(part.isidentifier() for part in (*rel.parts[:-1], rel.stem)):
-                files[rel.as_posix()] = path
+        for folder, _, names in os.walk(root, followlinks=True):  # qe/objectives, qe/envs: links, followed
+            for name in names:
+                path = Path(folder) / name
+                rel = path.relative_to(root.parent)
+                if (
+                    path.suffix == ".py"
+                    and path.is_file()
+                    and all(part.isidentifier() for part in (*rel.parts[:-1], rel.stem))
+                ):
+                    files[rel.as_posix()] = path
     digest = hashlib.sha256()
     for rel in sorted(files):
         data = files[rel].read_bytes()

@@ -91,7 +91,7 @@ def primary_text() -> str:
     Returns:
         The file's text.
     """
-    return files("conf").joinpath("config.yaml").read_text()
+    return files("qe.conf").joinpath("config.yaml").read_text()
 
 
 @cache

@@ -6,12 +6,12 @@ import functools
 import pytest
 import torch
 
-from objectives import Novelty
 from qe.algorithm import archive as archives
 from qe.algorithm.es import Request, Sampling, gradient
 from qe.algorithm.map_elites import MapElitesES, exploit_probabilities, explore_probabilities
 from qe.algorithm.noise import NoiseTable
 from qe.evaluation.records import Evaluation
+from qe.objectives import Novelty
 
 F64 = torch.float64
 

@@ -4,11 +4,11 @@ generation changes, the state, and the config checks."""
 import pytest
 import torch
 
-from objectives import Fitness, Novelty
 from qe.algorithm.es import Sampling
 from qe.algorithm.meta import Agent, MetaPopulation
 from qe.algorithm.noise import NoiseTable
 from qe.evaluation.records import Evaluation
+from qe.objectives import Fitness, Novelty
 from qe.run.config import ConfigError
 from qe.run.launch import train
 from qe.run.outputs import RunOutputs

@@ -3,10 +3,10 @@
 import pytest
 import torch
 
-from objectives import Fitness, VarianceEvolvability
 from qe.algorithm.rankers import NSGA2Ranker, ScalarRanker
 from qe.algorithm.selection import Selection
 from qe.evaluation.records import Evaluation
+from qe.objectives import Fitness, VarianceEvolvability
 from tests.generations import generation
 from tests.stateful_objectives import ArchiveBonus
 

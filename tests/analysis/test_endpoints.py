@@ -27,13 +27,13 @@ from qe.analysis.runs import find_runs
 from tests.analysis.test_runs import handmade_run
 from tests.conftest import ROOT
 
-#: the paper's trap in metres (envs.point.Trap(2.5, 3.0, 1.5, 0.2).boxes()): front wall, side walls
+#: the paper's trap in metres (qe.envs.point.Trap(2.5, 3.0, 1.5, 0.2).boxes()): front wall, side walls
 PAPER_BOXES = [[5.4, 5.6, -1.6, 1.6], [2.5, 5.5, 1.4, 1.6], [2.5, 5.5, -1.6, -1.4]]
-TRAP = {"_target_": "envs.TrapShape", "opening": 0.0714286, "depth": 0.0857143, "width": 0.0857143}
+TRAP = {"_target_": "qe.envs.TrapShape", "opening": 0.0714286, "depth": 0.0857143, "width": 0.0857143}
 
 
 def config(seed=1000, method="quality_evolvability", dynamics="soft_reversing_unicycle", population=8):
-    make_env = {"_target_": "envs.PointEnv", "dynamics": dynamics, "trap": dict(TRAP)}
+    make_env = {"_target_": "qe.envs.PointEnv", "dynamics": dynamics, "trap": dict(TRAP)}
     return {"seed": seed, "population": population, "generations": 200, "objective": {"name": method},
             "env": {"name": "deceptive_point", "task": {"make_env": make_env}}}  # fmt: skip
 
@@ -126,7 +126,7 @@ def test_outside_is_never_below_past_the_wall():
 
 
 def test_the_outline_is_the_robots_own_and_agrees_with_its_outside_flag_beyond_d():
-    from envs.point import PointWorld, TrapShape
+    from qe.envs.point import PointWorld, TrapShape
 
     world = PointWorld(350, 0.1, "soft_reversing_unicycle", 0.01, 0.05, False,
                        TrapShape(0.0714286, 0.0857143, 0.0857143), 0.2, 0.5, False)  # fmt: skip

@@ -8,10 +8,10 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from objectives import Fitness, VarianceEvolvability
 from qe.algorithm.rankers import NSGA2Ranker
 from qe.analysis.outcomes import fall_back_shares, outcome_rows, wilson
 from qe.analysis.runs import Run
+from qe.objectives import Fitness, VarianceEvolvability
 from tests.analysis.test_report import shows_data
 from tests.conftest import COLORS, POINT_FAST, sweep_and_report
 

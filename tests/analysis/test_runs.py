@@ -16,7 +16,7 @@ from tests.run.test_files import ALIAS_BOMB
 
 def test_a_key_added_since_is_filled_with_the_value_the_run_had():
     ranker = {"_target_": "qe.algorithm.rankers.NSGA2Ranker", "normalization": "front"}
-    robot = {"_target_": "envs.PointEnv", "diagnostics": False}
+    robot = {"_target_": "qe.envs.PointEnv", "diagnostics": False}
     config = {"objective": {"ranker": ranker}, "env": {"task": {"make_env": robot}}}
     out = with_added_keys(config)
     assert out["objective"]["ranker"] == {"_target_": "qe.algorithm.rankers.NSGA2Ranker",
@@ -35,8 +35,8 @@ def test_an_older_qe_es_run_is_rebuilt_with_the_ranking_it_had(tmp_path):
     (run_dir / ".hydra").mkdir(parents=True)
     ranker = {"_target_": "qe.algorithm.rankers.NSGA2Ranker", "normalization": "population"}
     objectives = {
-        "fitness": {"_target_": "objectives.Fitness"},
-        "evolvability": {"_target_": "objectives.VarianceEvolvability", "centered_bc_ranks": False},
+        "fitness": {"_target_": "qe.objectives.Fitness"},
+        "evolvability": {"_target_": "qe.objectives.VarianceEvolvability", "centered_bc_ranks": False},
     }
     method = {"name": "quality_evolvability", "objectives": objectives, "ranker": ranker}
     config = {"seed": 3, "env": {"name": "point"}, "objective": method}

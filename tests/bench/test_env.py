@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from envs.bullet.walker import TIMESTEP
 from qe.bench.env import main as bench_env
+from qe.envs.bullet.walker import TIMESTEP
 from tests.bench.rates import assert_ratio_of_rounded_rates
 
 

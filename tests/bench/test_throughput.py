@@ -54,8 +54,8 @@ def test_the_mujoco_robots_bare_loop_is_the_envs_physics():
     pytest.importorskip("mujoco")
     import numpy as np
 
-    from envs.mujoco import MujocoTask
     from qe.bench.throughput import BareMujoco
+    from qe.envs.mujoco import MujocoTask
 
     actions = np.random.default_rng(0).uniform(-1.5, 1.5, (40, 8))  # beyond the range: both clamp
     env, bare = MujocoTask("ant", terminate_when_unhealthy=False), BareMujoco("mujoco_ant")

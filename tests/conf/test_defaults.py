@@ -82,10 +82,10 @@ def test_each_key_is_an_argument_and_restates_its_default_unchanged(path, where,
 
 def test_the_paper_defaults_are_in_the_signatures():
     """The constructors build the paper's method with no argument (defaults count here, not the YAML)."""
-    from objectives import EntropyEvolvability, Novelty, VarianceEvolvability
     from qe.algorithm.es import Sampling
     from qe.algorithm.noise import NoiseTable
     from qe.algorithm.rankers import AdaptiveWeightedRanker, NSGA2Ranker, ScalarRanker
+    from qe.objectives import EntropyEvolvability, Novelty, VarianceEvolvability
 
     assert (NSGA2Ranker().normalization, NSGA2Ranker().crowding) == ("population", True)  # the QE-ES code's
     assert ScalarRanker().mode == "centered_ranks"

@@ -25,7 +25,7 @@ PRESETS = {
 
 def sweep_jobs(preset: str) -> list[list[str]]:
     """The job overrides ``python train.py -m +experiment=<preset>`` launches."""
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"+experiment={preset}"], return_hydra_config=True)
     params = cfg.hydra.sweeper.params
     parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()])
@@ -60,7 +60,7 @@ def test_preset_grid_and_budget(preset):
     grid = {(job["objective"], job["env"], int(job["seed"])) for job in jobs}
     assert len(jobs) == len(grid) == len(METHODS) * len(envs) * seeds
     assert grid == set(itertools.product(METHODS, envs, range(seeds)))
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         for job in jobs:
             if job["seed"] != "0":
                 continue  # the seed changes nothing else; one job per (method, env) is composed
@@ -80,7 +80,7 @@ def test_the_fall_back_preset_keeps_every_generation_of_es_and_qe_es_with_the_ro
     grid = {(j["objective"], int(j["seed"])) for j in jobs}
     assert len(jobs) == len(grid) == 2 * 10
     assert grid == set(itertools.product({"es", "quality_evolvability"}, range(10)))
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=["+experiment=fall_back", "objective=quality_evolvability"])
         settings(cfg)
         assert (cfg.env.name, cfg.population, cfg.generations) == ("deceptive_point", 1000, 200)
@@ -95,7 +95,7 @@ def test_the_saturation_preset_runs_es_and_qe_es_on_the_deceptive_walkers_with_t
     assert {(j["objective"], j["env"], int(j["seed"])) for j in jobs} == set(
         itertools.product({"es", "quality_evolvability"}, {"deceptive_ant", "deceptive_humanoid"}, range(3))
     )
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=["+experiment=saturation", "env=deceptive_humanoid"])
         settings(cfg)
         assert (cfg.population, cfg.generations, cfg.env.task.max_steps) == (100, 40, 200)
@@ -112,7 +112,7 @@ def test_the_directional_preset_runs_es_and_qe_es_on_the_configs_robot():
     assert {(j["objective"], int(j["seed"])) for j in jobs} == set(
         itertools.product({"es", "quality_evolvability"}, range(10))
     )
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=["+experiment=directional", "objective=quality_evolvability"])
         settings(cfg)
         assert (cfg.env.name, cfg.population, cfg.generations) == ("directional_point", 1000, 200)
@@ -127,7 +127,7 @@ def test_trap_sweep_grid_spans_the_paper_trap_to_the_wide_one():
     grid = {(j["objective"], j["env.task.make_env.trap.width"], int(j["seed"])) for j in jobs}
     assert len(jobs) == len(grid) == 4 * 4 * 10
     assert grid == set(itertools.product(methods, widths, range(10)))
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         for width in sorted(widths):
             overrides = ["objective=quality_evolvability", f"env.task.make_env.trap.width={width}", "seed=0"]
             cfg = compose("config", overrides=["+experiment=trap_sweep", *overrides])
@@ -152,7 +152,7 @@ def test_novelty_presets_compare_conti_et_als_methods_with_es_and_qe_es(preset):
     grid = {(j["objective"], int(j["seed"])) for j in jobs}
     assert len(jobs) == len(grid) == 5 * seeds
     assert grid == set(itertools.product(NOVELTY_METHODS, range(seeds)))
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         for method in sorted(NOVELTY_METHODS):
             cfg = compose("config", overrides=[f"+experiment={preset}", f"objective={method}", "seed=0"])
             settings(cfg)
@@ -164,7 +164,7 @@ def test_novelty_presets_compare_conti_et_als_methods_with_es_and_qe_es(preset):
 
 @pytest.mark.parametrize("preset", ["study_point", "trap_sweep", "novelty_point"])
 def test_the_earlier_point_studies_keep_the_robot_they_were_measured_on(preset):
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         assert compose("config").env.task.make_env.dynamics == "soft_reversing_unicycle"
         cfg = compose("config", overrides=[f"+experiment={preset}"])
         assert cfg.env.task.make_env.dynamics == "clamped_unicycle"
@@ -180,7 +180,7 @@ def test_the_map_elites_preset_sets_the_archive_methods_beside_es_qe_es_and_ns_e
     grid = {(job["objective"], job["env.task.make_env.trap.width"], int(job["seed"])) for job in jobs}
     assert len(jobs) == len(grid) == 7 * 2 * 10
     assert grid == set(itertools.product(ARCHIVE_METHODS, widths, range(10)))
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=["+experiment=map_elites_point", "objective=me_es_explore_exploit"])
     settings(cfg)
     assert (cfg.population, cfg.generations, cfg.center_episodes) == (1000, 200, 30)

@@ -42,7 +42,7 @@ GRIDS = {
 def composed(preset: str, job: dict) -> object:
     overrides = [f"{key}={value}" for key, value in job.items()]
     check_group_choices(overrides)
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"+experiment={preset}", *overrides])
     settings(cfg)
     return cfg

@@ -121,7 +121,7 @@ def job(cmd: str) -> list[str]:
     if not multirun:
         return words
     plain = [w for w in words if not any(c in w.split("=", 1)[-1] for c in ",(")]
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=plain, return_hydra_config=True)
     swept = [w for w in words if w not in plain]
     given = {w.split("=", 1)[0] for w in words}
@@ -132,7 +132,7 @@ def job(cmd: str) -> list[str]:
 
 
 def small(overrides: list[str]) -> list[str]:
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     robot = cfg.env.task.make_env._target_.endswith("make_gym_env")  # PyBullet robots: short episodes
     return [*overrides, *SMALL, *(ROBOT if robot else [])]

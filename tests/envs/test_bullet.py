@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from torchrl.envs.utils import check_env_specs
 
-import envs
-from envs.bullet import ANT, HUMANOID, WalkerEnv
+import qe.envs
+from qe.envs.bullet import ANT, HUMANOID, WalkerEnv
 from qe.evaluation.policy import MLPPolicy
 from qe.evaluation.tasks import make_gym_env
 
@@ -20,7 +20,7 @@ SIZES = {
 }
 
 
-@pytest.mark.parametrize("env_id", envs.BULLET_IDS)
+@pytest.mark.parametrize("env_id", qe.envs.BULLET_IDS)
 def test_sizes_and_the_paper_network(env_id):
     obs_dim, act_dim, n_params = SIZES[env_id]
     env = gym.make(env_id)
@@ -34,7 +34,7 @@ def test_sizes_and_the_paper_network(env_id):
     env.close()
 
 
-@pytest.mark.parametrize("env_id", envs.BULLET_IDS)
+@pytest.mark.parametrize("env_id", qe.envs.BULLET_IDS)
 def test_reachable_as_a_torchrl_env(env_id):
     keys = ["fitness", "bc", "escaped"] if "Deceptive" in env_id else ["fitness", "bc"]
     env = make_gym_env(1, env_id, info_keys=keys)
@@ -185,7 +185,8 @@ def test_episode_is_the_same_in_another_process():
     import sys
 
     code = (
-        "import numpy as np; from tests.envs.test_bullet import episode; from envs.bullet import WalkerEnv;"
+        "import numpy as np; from tests.envs.test_bullet import episode; "
+        "from qe.envs.bullet import WalkerEnv; "
         "print(episode(WalkerEnv('humanoid', directional=True), 11).tobytes().hex())"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
@@ -199,7 +200,7 @@ def test_a_world_writes_nothing_to_stdout():
     import sys
 
     code = (
-        "from envs.bullet import WalkerEnv\n"
+        "from qe.envs.bullet import WalkerEnv\n"
         "for env in (WalkerEnv('ant'), WalkerEnv('humanoid', deceptive=True)):\n"
         "    env.reset(seed=0); env._tainted = True; env.reset(seed=0); env.close()  # a world rebuilt too\n"
     )

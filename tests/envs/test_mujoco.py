@@ -11,8 +11,8 @@ mujoco = pytest.importorskip("mujoco")
 
 from gymnasium.envs.mujoco.humanoid_v5 import mass_center  # noqa: E402
 
-import envs  # noqa: E402, F401  (registers the ids)
-from envs.mujoco import (  # noqa: E402
+import qe.envs  # noqa: E402, F401  (registers the ids)
+from qe.envs.mujoco import (  # noqa: E402
     ANT_MAZE,
     CONTI_TRAP,
     GYMNASIUM_IDS,
@@ -42,7 +42,7 @@ def robot_xy(env) -> np.ndarray:
     return inner.data.qpos[:2].astype(np.float32)
 
 
-@pytest.mark.parametrize("env_id", envs.MUJOCO_IDS)
+@pytest.mark.parametrize("env_id", qe.envs.MUJOCO_IDS)
 def test_every_mujoco_id_reports_fitness_and_bc_of_the_robots_position(env_id):
     env = gym.make(env_id)
     obs, info = final(env, np.zeros(env.action_space.shape), 20)
@@ -255,9 +255,9 @@ def test_env_mujoco_ant_maze_builds_the_maze_with_episodes_as_long_as_its_time_l
     from hydra import compose, initialize_config_module
     from hydra.utils import instantiate
 
-    from envs.mujoco import MAZE_STEPS
+    from qe.envs.mujoco import MAZE_STEPS
 
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=["env=mujoco_ant_maze"])
     assert cfg.env.task.max_steps == MAZE_STEPS  # the loop's length is the env's own limit
     batched = instantiate(cfg.env.task.make_env)(num_envs=1)
@@ -305,7 +305,7 @@ def test_a_run_stepped_in_place_equals_one_stepped_by_gymnasium(tmp_path):
             "center_episodes=1", "env.task.max_steps=40", "env.task.batch_size=2"]  # fmt: skip
     rows = {}
     for step in ("false", "true"):
-        with initialize_config_module("conf", version_base="1.3"):
+        with initialize_config_module("qe.conf", version_base="1.3"):
             cfg = compose("config", overrides=[*args, f"env.kwargs.gymnasium_step={step}"])
         lines = train(cfg, str(tmp_path / step)).outputs.read_metrics()
         rows[step] = [{k: v for k, v in row.items() if "wall" not in k and "per_s" not in k

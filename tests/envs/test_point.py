@@ -6,9 +6,9 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-import envs  # noqa: F401
-from envs import PointEnv, PointGymEnv, PointWorld, TrapShape
-from envs.point import DIRECTIONS, PointState
+import qe.envs  # noqa: F401
+from qe.envs import PointEnv, PointGymEnv, PointWorld, TrapShape
+from qe.envs.point import DIRECTIONS, PointState
 from qe.evaluation.policy import MLPPolicy
 from qe.evaluation.records import Jobs, assemble
 from qe.evaluation.rollout import EpisodeStream

@@ -7,8 +7,8 @@ import sys
 import gymnasium as gym
 from omegaconf import OmegaConf
 
-import envs
-from envs import PAPER_TRAP, PointWorld, TrapShape, point_robot
+import qe.envs
+from qe.envs import PAPER_TRAP, PointWorld, TrapShape, point_robot
 from tests.conftest import ROOT
 
 
@@ -46,4 +46,4 @@ def test_the_point_ids_are_registered_with_the_defaults():
     assert gym.spec("qe/Point-v0").kwargs == point_robot()
     assert gym.spec("qe/DirectionalPoint-v0").kwargs == point_robot(directional=True)
     assert gym.spec("qe/DeceptivePoint-v0").kwargs == point_robot(trap=PAPER_TRAP)
-    assert envs.paper_trap() is PAPER_TRAP
+    assert qe.envs.paper_trap() is PAPER_TRAP

@@ -3,8 +3,8 @@
 import pytest
 import torch
 
-from objectives import Novelty
 from qe.evaluation.records import Evaluation
+from qe.objectives import Novelty
 from tests.generations import generation
 
 

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from objectives import EntropyEvolvability, Fitness, VarianceEvolvability, kde_entropy
+from qe.objectives import EntropyEvolvability, Fitness, VarianceEvolvability, kde_entropy
 from qe.shaping import centered_ranks
 
 

@@ -109,7 +109,7 @@ def test_function_task_from_the_command_line_improves_fitness(tmp_path):
     out = run_cli(
         "objective=es",
         "env=function",
-        "env.fn=envs.functions:sphere",
+        "env.fn=qe.envs.functions:sphere",
         "env.dim=5",
         "env.init_std=2",
         "population=200",
@@ -277,7 +277,7 @@ def test_a_search_path_that_is_no_folder_is_refused_naming_where_a_relative_one_
     ],
 )
 def test_hydra_quoted_is_read_back_exactly_by_hydra(value):
-    with initialize_config_module("conf", version_base="1.3"):
+    with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=[f"hydra.run.dir={hydra_quoted(value)}"], return_hydra_config=True)
     assert cfg.hydra.run.dir == value
     assert (hydra_quoted(value) == value) == (

@@ -1,8 +1,8 @@
 import pytest
 
-from objectives import Objective
 from qe.algorithm.rankers import AdaptiveWeightedRanker, NSGA2Ranker, Ranker, ScalarRanker, WeightedRanker
 from qe.evaluation.tasks import Task
+from qe.objectives import Objective
 from qe.run.build import build
 from qe.run.config import group_options
 from tests.conftest import ENVS, FAST, ME_METHODS, NOVELTY_METHODS, OTHER_METHODS, run_cli
@@ -71,7 +71,7 @@ def test_a_target_that_cannot_be_imported_is_named_with_why(tmp_path, monkeypatc
     (tmp_path / "needs_a_missing_dep.py").write_text("import not_installed_anywhere\n")
     (tmp_path / "not_python.py").write_text("def f(:\n")
     monkeypatch.syspath_prepend(str(tmp_path))
-    assert why_not_imported("objectives.Fitness")[1] == ""
+    assert why_not_imported("qe.objectives.Fitness")[1] == ""
     assert why_not_imported("my_spread.Spread") == (
         None,
         "module 'my_spread' is not on sys.path: add the folder that holds my_spread.py (or my_spread/) to "
@@ -82,5 +82,7 @@ def test_a_target_that_cannot_be_imported_is_named_with_why(tmp_path, monkeypatc
         "'not_installed_anywhere'"
     )
     assert why_not_imported("not_python.X")[1].startswith("importing module 'not_python' raised SyntaxError")
-    assert why_not_imported("objectives.Nope")[1] == "module 'objectives' has no 'Nope'"
-    assert why_not_imported("objectives.Fitness.nope")[1] == "objectives.Fitness has no attribute 'nope'"
+    assert why_not_imported("qe.objectives.Nope")[1] == "module 'qe.objectives' has no 'Nope'"
+    assert (
+        why_not_imported("qe.objectives.Fitness.nope")[1] == "qe.objectives.Fitness has no attribute 'nope'"
+    )

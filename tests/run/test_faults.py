@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import torch
 
-from objectives import Fitness
 from qe.algorithm.rankers import ScalarRanker
 from qe.algorithm.selection import Selection
 from qe.evaluation.records import Evaluation
+from qe.objectives import Fitness
 from qe.run.cli import hydra_quoted
 from qe.run.launch import train
 from qe.run.outputs import RunOutputs, read_checkpoint

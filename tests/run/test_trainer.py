@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import torch
 
-from objectives import Fitness, Novelty
 from qe.algorithm.es import Sampling
 from qe.algorithm.meta import MetaPopulation
 from qe.algorithm.noise import NoiseTable
@@ -18,6 +17,7 @@ from qe.algorithm.rankers import ScalarRanker, WeightedRanker
 from qe.algorithm.selection import Selection
 from qe.evaluation.records import Evaluation
 from qe.evaluation.tasks import FunctionTask
+from qe.objectives import Fitness, Novelty
 from qe.parts import Part
 from qe.run.config import ConfigError
 from qe.run.launch import train
@@ -31,7 +31,7 @@ STATEFUL = ("objective=es", "objective.objectives.fitness._target_=tests.statefu
 
 def direct_trainer(strategy_cls=OpenES, generations=4, **strategy_kwargs) -> Trainer:
     """A trainer built from parts in Python, as a user composing their own run would: ES on a function."""
-    task = FunctionTask("envs.functions:sphere", dim=6, init_std=1.0)
+    task = FunctionTask("qe.envs.functions:sphere", dim=6, init_std=1.0)
     objectives = {"fitness": Fitness()}
     kwargs = (
         {"novelty": objectives.setdefault("novelty", Novelty(k=3, archive_add="center", distance="plain"))}

@@ -1,2 +1,2 @@
 # F_i, the task's fitness.
-_target_: objectives.Fitness
+_target_: qe.objectives.Fitness

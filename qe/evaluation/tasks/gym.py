@@ -20,7 +20,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase, GymEnv
 from torchrl.envs.gym_like import default_info_dict_reader
 
-import envs  # noqa: F401  (registers the qe/* gymnasium ids)
+import qe.envs  # noqa: F401  (registers the qe/* gymnasium ids)
 from qe import checks
 from qe.evaluation.records import SlotError
 
@@ -66,7 +66,7 @@ def _probe(
         raise ValueError(
             f"env {env_id!r} does not report {err.args[0]!r} in its info (it reports {sorted(raw)})"
         ) from None
-    try:  # on the env or on any of its wrappers (a task such as envs.mujoco.MujocoTask wraps gymnasium's)
+    try:  # on the env or on any of its wrappers (a task such as qe.envs.mujoco.MujocoTask wraps gymnasium's)
         geometry = probe.get_wrapper_attr("geometry")
     except AttributeError:
         geometry = None
@@ -251,7 +251,7 @@ class BatchedGymEnv(EnvBase):
 
 def batched_stepper(copies: list[gym.Env], info_keys: Sequence[str]):  # noqa: ANN201 - the task's own type
     """The envs' own way to step all of them as one, where their task offers it (a ``batched(copies,
-    info_keys)`` class method on a layer of the first env, such as ``envs.mujoco.MujocoTask``'s, that
+    info_keys)`` class method on a layer of the first env, such as ``qe.envs.mujoco.MujocoTask``'s, that
     returns None where it cannot take these envs); None steps them one by one. Such a stepper has
     ``bind(obs, info, reward, terminated, truncated)`` (the buffers every step writes, given once),
     ``reset(slot)`` and ``step(actions, slots) -> ended``.

@@ -35,12 +35,12 @@ def test_a_negative_or_non_finite_init_std_is_refused(compose_cfg, tmp_path, bad
 
 
 def test_the_task_takes_zero_in_plain_python():
-    task = FunctionTask("envs.functions:sphere", dim=3, init_std=0.0)
+    task = FunctionTask("qe.envs.functions:sphere", dim=3, init_std=0.0)
     assert torch.equal(task.init_params(torch.Generator().manual_seed(0)), torch.zeros(3))
 
 
 def test_the_task_keeps_its_bc_width_and_refuses_a_complex_fitness_whose_cast_would_drop_a_part():
-    assert FunctionTask("envs.functions:sphere", dim=3, init_std=1.0).bc_dim == 2  # from the probe
+    assert FunctionTask("qe.envs.functions:sphere", dim=3, init_std=1.0).bc_dim == 2  # from the probe
     with pytest.raises(ValueError) as refusal:
         FunctionTask("tests.faulty_functions:complex_fitness", dim=4, init_std=1.0)
     assert str(refusal.value) == (

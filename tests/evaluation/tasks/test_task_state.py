@@ -6,7 +6,7 @@ import functools
 import pytest
 import torch
 
-from envs import PointEnv
+from qe.envs import PointEnv
 from qe.evaluation.records import Jobs, assemble
 from qe.evaluation.tasks import FunctionTask
 from qe.evaluation.work import LocalWork
@@ -46,7 +46,7 @@ def test_update_folds_the_recorded_sums_in_and_the_state_round_trips():
 
 
 def test_function_task_keeps_no_state():
-    task = FunctionTask("envs.functions:sphere", dim=3, init_std=1.0)
+    task = FunctionTask("qe.envs.functions:sphere", dim=3, init_std=1.0)
     assert task.state_dict() == {} and not task.record_mask(0, 0, 5).any()
     with pytest.raises(ValueError, match="keeps no state"):
         task.load_state_dict({"obs_norm": {}})
