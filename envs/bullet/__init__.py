@@ -6,21 +6,25 @@ import sys
 
 
 @contextlib.contextmanager
-def c_stdout_closed():
-    """The process's standard output (file descriptor 1) sent to the null device, for C code that prints
-    to it: pybullet prints its build time when it is imported, one line in every run's output."""
+def c_output_closed():
+    """The process's standard error and output (file descriptors 2 and 1) sent to the null device, for C
+    code that prints to them: pybullet prints its build time when it is imported, one line in every run's
+    output. Python's own errors still reach the caller as exceptions."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
     try:
         with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
+            for fd in saved:
+                os.dup2(null.fileno(), fd)
         yield
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in saved.items():
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
-with c_stdout_closed():
+with c_output_closed():
     import pybullet  # noqa: F401  (imported once here, quietly; the modules below reuse it)
 
 from .robots import ANT, HUMANOID, ROBOTS, Box, RobotSpec  # noqa: E402

@@ -1,5 +1,8 @@
 """The PyBullet robots: sizes, termination, fitness and BC, the variants, reproducibility."""
 
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -181,9 +184,6 @@ def test_after_a_non_finite_episode_the_next_equals_a_fresh_worlds(robot):
 
 
 def test_episode_is_the_same_in_another_process():
-    import subprocess
-    import sys
-
     code = (
         "import numpy as np; from tests.envs.test_bullet import episode; "
         "from qe.envs.bullet import WalkerEnv; "
@@ -196,9 +196,6 @@ def test_episode_is_the_same_in_another_process():
 
 def test_a_world_writes_nothing_to_stdout():
     """pybullet's C code prints ``argv[0]=`` at a connect given an options string: once per world."""
-    import subprocess
-    import sys
-
     code = (
         "from qe.envs.bullet import WalkerEnv\n"
         "for env in (WalkerEnv('ant'), WalkerEnv('humanoid', deceptive=True)):\n"
@@ -207,3 +204,10 @@ def test_a_world_writes_nothing_to_stdout():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout == ""
+
+
+def test_importing_the_robots_prints_nothing():
+    """pybullet's C code prints its build time on import: kept out of a run's output."""
+    out = subprocess.run([sys.executable, "-c", "import qe.envs.bullet"], capture_output=True, text=True,
+                         timeout=120)  # fmt: skip
+    assert out.returncode == 0 and out.stdout == "" and out.stderr == "", out.stderr
