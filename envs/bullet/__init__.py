@@ -3,13 +3,18 @@
 import contextlib
 import os
 import sys
+from collections.abc import Iterator
 
 
 @contextlib.contextmanager
-def c_output_closed():
+def c_output_closed() -> Iterator[None]:
     """The process's standard error and output (file descriptors 2 and 1) sent to the null device, for C
     code that prints to them: pybullet prints its build time when it is imported, one line in every run's
-    output. Python's own errors still reach the caller as exceptions."""
+    output. Python's own errors still reach the caller as exceptions.
+
+    Yields:
+        None: inside the block, what C code writes to either descriptor is dropped.
+    """
     sys.stdout.flush()
     sys.stderr.flush()
     saved = {fd: os.dup(fd) for fd in (1, 2)}

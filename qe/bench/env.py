@@ -17,11 +17,10 @@ import json
 import time
 
 import numpy as np
-import pybullet  # noqa: I001
 import torch
 
 import qe.envs
-from qe.envs.bullet import WalkerEnv  # before pybullet: it imports pybullet quietly
+from qe.envs.bullet import WalkerEnv, pybullet  # pybullet as qe.envs.bullet imports it: quietly
 from qe.envs.bullet.walker import TIMESTEP
 from qe.evaluation.tasks import make_gym_env, make_torchrl_gym_env
 
