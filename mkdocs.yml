@@ -42,6 +42,7 @@ nav:
       - Several machines: how-to/machines.md
       - Stopping, resuming, faults: how-to/faults.md
       - Rendering a policy: how-to/render.md
+      - GPUs (MuJoCo Warp): how-to/gpu.md
   - Environments: environments.md
   - Configuration: configuration.md
   - Studies:

@@ -1,5 +1,5 @@
-"""``python -m qe.bench <name>``: run one benchmark (``env``, ``novelty``, ``peers``, ``policy``,
-``point``, ``portable`` or ``throughput``)."""
+"""``python -m qe.bench <name>``: run one benchmark (``env``, ``gpu``, ``novelty``, ``peers``,
+``policy``, ``point``, ``portable`` or ``throughput``)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ import argparse
 import sys
 
 from . import env as env_bench
-from . import novelty, peers, point, policy, portable, throughput
+from . import gpu, novelty, peers, point, policy, portable, throughput
 
 BENCHES = {
     "env": env_bench.main,
+    "gpu": gpu.main,
     "novelty": novelty.main,
     "peers": peers.main,
     "point": point.main,

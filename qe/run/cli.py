@@ -6,13 +6,11 @@ for a fault during the run and 128 + n for a stop signal, each with the command 
 from __future__ import annotations
 
 import contextlib
-import importlib
 import logging
 import os
 import re
 import shlex
 import sys
-from importlib.resources import files
 from pathlib import Path
 
 import hydra
@@ -213,22 +211,6 @@ def check_output_dirs(overrides: list[str]) -> None:
             raise ConfigError(f"{what}: {found} cannot be written (read-only); {advice}")
 
 
-def check_conf_package() -> None:
-    """The ``conf`` package Python finds is this project's configs.
-
-    Raises:
-        ConfigError: Another ``conf`` hides them (a ``conf/`` of one's own in a folder on ``PYTHONPATH``,
-            found first), naming it.
-    """
-    if files("qe.conf").joinpath("config.yaml").is_file():
-        return
-    where = ", ".join(str(p) for p in importlib.import_module("qe.conf").__path__)
-    raise ConfigError(
-        f"the package 'conf' Python imports is {where}, which hides this project's configs (it holds no "
-        "config.yaml): rename that folder or take its parent off PYTHONPATH"
-    )
-
-
 def check_searchpath(overrides: list[str]) -> None:
     """Each ``file://`` folder of ``hydra.searchpath`` exists: a ``ConfigError`` naming the one that does
     not (and, for a relative one, the working directory it is read from), where Hydra would skip it and
@@ -269,11 +251,10 @@ def group_help(args: list[str]) -> str | None:
 
 
 def main() -> None:
-    """The ``qe-train`` command: the checks that need no composed config (the ``conf`` package,
-    ``hydra.searchpath``, ``--help GROUP``, the groups' choices, the output folders, ``portable=true``'s
+    """The ``qe-train`` command: the checks that need no composed config (``hydra.searchpath``,
+    ``--help GROUP``, the groups' choices, the output folders, ``portable=true``'s
     restart), each refusal one line and exit 2, then the Hydra app."""
     try:
-        check_conf_package()
         check_searchpath(sys.argv[1:])
         if (text := group_help(sys.argv[1:])) is not None:
             print(text)

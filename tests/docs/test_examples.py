@@ -91,12 +91,10 @@ def test_the_objective_how_to_runs_a_folder_of_ones_own_from_another_directory(t
     out = run(mine, "configs", "run", PYTHONPATH=".")  # the guide's command
     assert out.returncode == 0, out.stderr
     assert len(rows(tmp_path / "run")) == 3
-    (mine / "configs").rename(mine / "conf")  # on PYTHONPATH, a conf/ would hide the project's own
-    hidden = run(mine, "conf", "hidden", PYTHONPATH=".")
-    assert hidden.returncode == 2 and hidden.stderr == (
-        f"error: the package 'conf' Python imports is {mine / 'conf'}, which hides this project's configs "
-        "(it holds no config.yaml): rename that folder or take its parent off PYTHONPATH\n"
-    )
+    (mine / "configs").rename(mine / "conf")  # a conf/ of one's own on PYTHONPATH: the project's is qe.conf
+    own = run(mine, "conf", "own", PYTHONPATH=".")
+    assert own.returncode == 0, own.stderr
+    assert rows(tmp_path / "own") == rows(tmp_path / "run")
 
 
 def test_the_stateful_objective_keeps_its_archive_through_a_resume(tmp_path):
