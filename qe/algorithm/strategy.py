@@ -21,15 +21,17 @@ the ``Sampling``, the optimizer factory and the task's initial parameters, and, 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-from ribs.archives import ArchiveBase
 from torch import Tensor
 
 from qe.evaluation.records import Evaluation
 from qe.parts import Part
 
 from .es import Measurement, Request, Sampling
+
+if TYPE_CHECKING:
+    from ribs.archives import ArchiveBase
 
 
 class Strategy(Part, ABC):
