@@ -18,7 +18,7 @@ population: ???           # offspring per generation (set by scale)
 generations: ???          # generations to run (set by scale)
 sigma: 0.02               # the noise's standard deviation σ (the paper's)
 mirrored: true            # θ_i = μ ± σ ε_j: P/2 noise vectors and their negatives
-center_episodes: 5        # noiseless episodes of each centre measured: center_fitness, the novelty archive, the agents' choice
+center_episodes: 5        # noiseless episodes measuring each centre: center_fitness, novelty
 workers: auto             # evaluation processes (a gloo group on this machine); auto = every core
 worker_timeout_s: 600     # a rank silent or stuck this long ends the run, named in one line
 resume: auto              # auto: continue if the run directory holds a checkpoint | true: must | false: refuse one | other_code: must, and continue one that other code wrote

@@ -12,7 +12,7 @@ def test_a_benchmarks_own_help_is_shown(capsys):
 
 
 @pytest.mark.parametrize(
-    "argv, message", [([], "name a benchmark: one of env, novelty"), (["bogus"], "'bogus'")]
+    "argv, message", [([], "name a benchmark: one of env, gpu, novelty"), (["bogus"], "'bogus'")]
 )
 def test_no_or_an_unknown_benchmark_is_one_line_and_exit_2(capsys, argv, message):
     with pytest.raises(SystemExit) as exit_:

@@ -13,6 +13,7 @@ import shlex
 from pathlib import Path
 
 import pytest
+import torch
 from hydra import compose, initialize_config_module
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -132,9 +133,14 @@ def job(cmd: str) -> list[str]:
 
 
 def small(overrides: list[str]) -> list[str]:
+    """A command's overrides at a small size; a GPU device named where this machine has none becomes warp's
+    CPU device (the command's task and settings otherwise as shown)."""
+    if not torch.cuda.is_available():
+        overrides = [re.sub(r"^(env\.task\.make_env\.device)=cuda(:\w+)?$", r"\1=cpu", o) for o in overrides]
     with initialize_config_module("qe.conf", version_base="1.3"):
         cfg = compose("config", overrides=overrides)
-    robot = cfg.env.task.make_env._target_.endswith("make_gym_env")  # PyBullet robots: short episodes
+    target = cfg.env.task.make_env._target_  # the MuJoCo and PyBullet robots, gymnasium's or Warp's: short
+    robot = target.endswith(("make_gym_env", "make_warp_env"))
     return [*overrides, *SMALL, *(ROBOT if robot else [])]
 
 
