@@ -4,7 +4,9 @@ import re
 from pathlib import Path
 
 import pytest
+from hydra import compose, initialize_config_module
 
+from qe.run import launch
 from qe.run.outputs import RunOutputs, read_checkpoint
 from qe.run.trainer import TIMING_KEYS
 from tests.conftest import FAST, POINT_FAST, ROOT, run_cli
@@ -48,8 +50,11 @@ def rows(run_dir: Path) -> list[dict]:
 
 
 def train(tmp_path, *args, name="run"):
-    out = run_cli(SEARCH, *args, f"hydra.run.dir={tmp_path / name}")
-    assert out.returncode == 0, out.stderr
+    """A run of the examples' configs in this process (the how-tos' commands themselves run in
+    ``tests/docs/test_commands.py``): what is tested here is the example code, not the command line."""
+    with initialize_config_module("qe.conf", version_base="1.3"):
+        cfg = compose("config", overrides=[SEARCH, *args])
+    launch.train(cfg, str(tmp_path / name))
     return rows(tmp_path / name)
 
 
