@@ -133,21 +133,7 @@ def build(
     if not isinstance(task, Task):
         raise ConfigError(f"env.task is a {type(task).__name__}, not a qe.evaluation.tasks.Task")
     values = sampling_values(cfg)
-    noise_size = cfg.noise.size
-    if checks.is_integer(noise_size):
-        try:
-            check_table_size(noise_size, task.num_params)
-        except ValueError as err:
-            raise ConfigError(f"noise.size={noise_size}: {err}") from err
-        cls = locate(cfg, "strategy")
-        own = OmegaConf.to_container(cfg.strategy, resolve=False)
-        centers = cls.centers_kept(own) if isinstance(cls, type) and issubclass(cls, Strategy) else 1
-        try:  # before the noise table is built: it may be the part that does not fit
-            budget.check_generation(
-                task, values["population"], task.num_params, centers, noise_size, processes
-            )
-        except ValueError as err:
-            raise ConfigError(str(err)) from err
+    check_memory(cfg, task, values["population"], processes)  # before the noise table is built
     strategy = build_strategy(cfg, objectives, task, values)
     check_phases(strategy, selection)
     qd = build_qd(cfg)
@@ -164,6 +150,36 @@ def build(
     if not isinstance(logger, Logger):
         raise ConfigError(f"logger is a {type(logger).__name__}, not a qe.run.loggers.Logger")
     return RunParts(strategy, task, selection, GuardedLogger(logger), launch, output, method, qd)
+
+
+def check_memory(cfg: DictConfig, task: Task, population: int, processes: int) -> None:
+    """The noise table holds a policy, and a generation of ``processes`` fits in this machine's memory
+    (``budget.check_generation``), checked before the noise table, which may be the part that does not
+    fit, is built. A noise size that is no integer is left to the table's own check.
+
+    Args:
+        cfg: the composed config.
+        task: the task.
+        population: the sampling's P.
+        processes: how many of the run's processes share this machine's memory.
+
+    Raises:
+        ConfigError: a table smaller than the policy, or a run that would not fit, in one line.
+    """
+    noise_size = cfg.noise.size
+    if not checks.is_integer(noise_size):
+        return
+    try:
+        check_table_size(noise_size, task.num_params)
+    except ValueError as err:
+        raise ConfigError(f"noise.size={noise_size}: {err}") from err
+    cls = locate(cfg, "strategy")
+    own = OmegaConf.to_container(cfg.strategy, resolve=False)
+    centers = cls.centers_kept(own) if isinstance(cls, type) and issubclass(cls, Strategy) else 1
+    try:
+        budget.check_generation(task, population, task.num_params, centers, noise_size, processes)
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
 
 
 def build_qd(cfg: DictConfig) -> QDMeasures | None:
