@@ -173,7 +173,9 @@ def keyword_error(prefix: str, cls, error: TypeError, given: Iterable[str] = ())
     """
     text = str(error)
     name = getattr(cls, "__qualname__", getattr(cls, "__name__", ""))
-    if not text.startswith((f"{name}.__init__(", f"{name}(")):
+    init = getattr(getattr(cls, "__init__", None), "__qualname__", "")  # a base's, where cls inherits it
+    own = (f"{name}.__init__(", f"{name}(", *((f"{init}(",) if init.endswith(".__init__") else ()))
+    if not text.startswith(own):
         return None  # raised deeper, by what the part called
     unknown = re.search(r"unexpected keyword argument '(\w+)'", text)
     if unknown:

@@ -51,6 +51,38 @@ def compose_cfg():
     return _compose
 
 
+def refuse_in_process(*args: str):
+    """``train.py *args`` as ``qe.run.cli.main`` runs it, in this process, for a command the CLI refuses
+    before any work (exit 2): the same parsing, checks, line and exit code as ``run_cli``, without a
+    fresh interpreter's imports. Returns (exit code, stdout, stderr); the logging handlers Hydra adds
+    and ``sys.argv`` are put back. Refusals a fresh process must show (nothing printed while the run's
+    modules load) are tested with ``run_cli``.
+    """
+    import contextlib
+    import io
+    import logging
+
+    from qe.run import cli
+
+    root, argv = logging.getLogger(), sys.argv
+    handlers, level = list(root.handlers), root.level
+    out, err = io.StringIO(), io.StringIO()
+    code = 0
+    try:
+        sys.argv = [str(ROOT / "train.py"), *args]
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            cli.main()
+    except SystemExit as stop:
+        code = stop.code if isinstance(stop.code, int) else 1
+    finally:
+        sys.argv = argv
+        for handler in root.handlers:
+            if handler not in handlers:
+                handler.close()
+        root.handlers[:], root.level = handlers, level
+    return code, out.getvalue(), err.getvalue()
+
+
 def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300):
     import subprocess
 

@@ -6,7 +6,7 @@ Tested: ``refuse``'s format; ``is_integer`` and ``integer`` (booleans are no int
 ``boolean`` (no 0/1, no strings); ``choice``; ``within`` (a setting named below the prefix, or a message
 after it); ``settings`` (the keyword arguments a class takes); ``keyword_error`` and ``nested`` (an
 unknown key, a missing one, a failed check named below the node's key; any other ``TypeError`` left as
-it is). Strict ``xfail``: a check that fails with another error than its line (reported, not fixed yet).
+it is).
 """
 
 import math
@@ -221,9 +221,6 @@ def test_an_int_too_large_for_a_float_is_refused_in_one_line():
     assert refusal(lambda: checks.real("sigma", 10**400)).startswith("sigma=1000")
 
 
-@pytest.mark.xfail(
-    strict=True, raises=TypeError, reason="reported: a class that inherits its __init__ gives a raw TypeError"
-)
 def test_an_unknown_key_of_a_class_that_inherits_its_init_is_named():
     class Child(Strict):
         pass

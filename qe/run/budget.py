@@ -93,10 +93,7 @@ def check_generation(
     """
     items = {
         "the noise table": (noise_size * FLOAT32, "noise.size"),
-        "the task's env slots and policies": (
-            task.memory_bytes(),
-            "the policy's size or env.task.batch_size",
-        ),
+        task.memory_items[0]: (task.memory_bytes(), task.memory_items[1]),
         "centres and optimizer states": (agents * 4 * params * FLOAT32, "the policy's size"),
         "per-offspring results": (population * PER_OFFSPRING, "population"),
     }

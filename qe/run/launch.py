@@ -50,7 +50,7 @@ from .outputs import CheckpointFormat, DirectoryInUse, RunLock, RunOutputs
 from .settings import world_for
 from .trainer import Trainer
 from .workers import context as worker_context
-from .workers import resolve_workers
+from .workers import is_stopped, resolve_workers
 
 LOG = "cli.log"  # Hydra's job log in the run directory (the app's module is qe/run/cli.py)
 
@@ -412,6 +412,8 @@ def _train(cfg: DictConfig, run_dir: str, world: int, parts: RunParts, state: di
     finally:
         close_group()
         for p in procs:  # after a failure or a stop, workers may wait on rank 0: do not wait long
+            if not ok and is_stopped(p.pid):  # a frozen worker ends only when killed
+                p.kill()
             p.join(timeout=60 if ok else 5)
             if p.exitcode is None:
                 p.kill()

@@ -65,3 +65,21 @@ def prestart() -> None:
     """Start the fork server now (it imports ``PRELOAD`` in the background), ahead of the workers."""
     context()
     multiprocessing.forkserver.ensure_running()
+
+
+def is_stopped(pid: int) -> bool:
+    """Whether process ``pid`` is stopped (by SIGSTOP or a debugger; state ``T`` or ``t`` in /proc): it
+    cannot exit until it is continued, so waiting for it is waiting for nothing. False where /proc cannot
+    tell (another system, or no such process).
+
+    Args:
+        pid: the process.
+
+    Returns:
+        True for a stopped process.
+    """
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] in ("T", "t")
+    except (OSError, IndexError):
+        return False

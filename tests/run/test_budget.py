@@ -67,12 +67,24 @@ def test_a_generation_that_does_not_fit_is_refused_naming_the_largest_item(spher
 def test_the_task_s_own_memory_counts_and_its_keys_are_named():
     task = FunctionTask("qe.envs.functions:sphere", dim=6, chunk=10**10)  # 10¹⁰ rows a call: 480 GB
     pattern = REFUSAL.format(
-        parts=r"the task's env slots and policies 480\.00 GB",
-        key=r"the policy's size or env\.task\.batch_size",
+        parts=r"the task's parameter rows of a call 480\.00 GB",
+        key=r"env\.task\.chunk",
         **ONE,
     )
     with pytest.raises(ValueError, match=pattern):
         budget.check_generation(task, population=64, params=6, agents=1, noise_size=1000, processes=1)
+
+
+def test_an_env_task_s_own_memory_names_its_slots_and_policies():
+    make = functools.partial(PointEnv, **point_robot(max_steps=20))
+    task = env_task(make, {"hidden": [10**5, 10**5]}, 20, 4)  # 4 slots of 10¹⁰ parameters: 480 GB
+    pattern = REFUSAL.format(
+        parts=r"the task's env slots and policies [\d.]+ GB",
+        key=r"the policy's size or env\.task\.batch_size",
+        **ONE,
+    )
+    with pytest.raises(ValueError, match=pattern):
+        budget.check_generation(task, population=64, params=82, agents=1, noise_size=1000, processes=1)
 
 
 def test_the_processes_that_share_the_machine_multiply_what_it_needs(sphere):

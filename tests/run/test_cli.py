@@ -21,7 +21,7 @@ from qe.run.launch import train
 from qe.run.outputs import read_checkpoint
 from qe.run.trainer import TIMING_KEYS
 from qe.seeding import INIT_STREAM, generator
-from tests.conftest import FAST, OTHER_METHODS, POINT_ENVS, POINT_FAST, ROOT, run_cli
+from tests.conftest import FAST, OTHER_METHODS, POINT_ENVS, POINT_FAST, ROOT, refuse_in_process, run_cli
 from tests.run.loggers.test_wandb import fill
 
 REQUIRED = {
@@ -154,16 +154,22 @@ def test_function_task_from_the_command_line_improves_fitness(tmp_path):
             "env=ant env.task.batch_size=abc",
             "env.task.batch_size='abc' is not allowed; it must be an integer",
         ),
-        ("logger=wandb logger.mode=sometimes", "logger.mode='sometimes' is not allowed; it must be one of"),
     ],
 )
 def test_bad_config_is_one_line_and_exit_2(tmp_path, override, message):
     args = ["env=function", *FAST] if override.startswith("env.fn") else list(FAST)
     args += ["env.dim=4"] if override.startswith("env.fn") else []
-    out = run_cli(*args, *override.split(), f"hydra.run.dir={tmp_path / 'bad'}")
+    code, _, err = refuse_in_process(*args, *override.split(), f"hydra.run.dir={tmp_path / 'bad'}")
+    assert code == 2, err
+    assert message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "bad" / "metrics.jsonl").exists()
+
+
+def test_a_bad_value_from_a_fresh_process_is_one_line_and_exit_2(tmp_path):
+    out = run_cli(*FAST, "sigma=0", f"hydra.run.dir={tmp_path / 'bad'}")  # nothing else printed on the way
     assert out.returncode == 2, out.stderr
-    assert message in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
+    assert out.stderr.strip() == "error: sigma=0 is not allowed; it must be a finite number > 0"
     assert not (tmp_path / "bad" / "metrics.jsonl").exists()
 
 

@@ -24,7 +24,7 @@ from qe.run.launch import train
 from qe.run.outputs import RunOutputs, read_checkpoint
 from qe.run.trainer import TIMING_KEYS
 from tests.checkouts import env_of, other_checkout, sources_of
-from tests.conftest import FAST, ROOT, run_cli
+from tests.conftest import FAST, ROOT, refuse_in_process, run_cli
 
 
 def free_port() -> int:
@@ -140,8 +140,8 @@ def test_torchrun_launch_matches_a_single_process(tmp_path):
 
 
 def test_more_workers_than_offspring_is_a_config_error(tmp_path):
-    out = run_cli(*FAST, "population=4", "workers=6", f"hydra.run.dir={tmp_path / 'x'}")
-    assert out.returncode == 2 and "workers=6 is more than the population of 4" in out.stderr
+    code, _, err = refuse_in_process(*FAST, "population=4", "workers=6", f"hydra.run.dir={tmp_path / 'x'}")
+    assert code == 2 and "workers=6 is more than the population of 4" in err
 
 
 def test_a_worker_that_dies_while_starting_fails_the_run_at_once(tmp_path):
@@ -214,12 +214,13 @@ def test_torchrun_nodes_started_with_different_configs_refuse_on_every_node(tmp_
     assert sorted(p.name for p in (tmp_path / "n0").iterdir()) == ["cli.log"]  # nothing of a run written
 
 
-def test_a_stray_torchrun_variable_is_one_line_before_any_work(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k not in ("MASTER_ADDR", "MASTER_PORT")}
-    cmd = [sys.executable, str(ROOT / "train.py"), *FAST, f"hydra.run.dir={tmp_path}"]
-    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120, env={**env, "RANK": "0"})
-    assert out.returncode == 2
-    assert out.stderr.strip() == (
+def test_a_stray_torchrun_variable_is_one_line_before_any_work(tmp_path, monkeypatch):
+    for key in ("MASTER_ADDR", "MASTER_PORT", "WORLD_SIZE"):
+        monkeypatch.delenv(key, raising=False)
+    monkeypatch.setenv("RANK", "0")
+    code, _, err = refuse_in_process(*FAST, f"hydra.run.dir={tmp_path}")
+    assert code == 2
+    assert err.strip() == (
         "error: RANK set in the environment but not WORLD_SIZE and MASTER_ADDR and MASTER_PORT: start the "
         "run with torchrun, or unset RANK"
     )
@@ -287,15 +288,22 @@ def garbage_server() -> int:
     return listener.getsockname()[1]
 
 
-def test_stray_torchrun_variables_at_a_port_that_answers_garbage_are_one_line_within_seconds(tmp_path):
+def test_stray_torchrun_variables_at_a_port_that_answers_garbage_are_one_line_within_seconds(
+    tmp_path, monkeypatch
+):
     port = garbage_server()
-    env = {**os.environ, "RANK": "0", "WORLD_SIZE": "2", "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port)}
-    cmd = [sys.executable, str(ROOT / "train.py"), *FAST, f"hydra.run.dir={tmp_path}"]
+    for key, value in {
+        "RANK": "0",
+        "WORLD_SIZE": "2",
+        "MASTER_ADDR": "127.0.0.1",
+        "MASTER_PORT": str(port),
+    }.items():
+        monkeypatch.setenv(key, value)
     started = time.monotonic()
-    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120, env=env)
+    code, _, err = refuse_in_process(*FAST, f"hydra.run.dir={tmp_path}")
     assert time.monotonic() - started < 60  # was 314 s (c10d's retries for 5 min), then a traceback
-    assert out.returncode == 2
-    assert out.stderr.strip() == (
+    assert code == 2
+    assert err.strip() == (
         f"error: MASTER_ADDR:MASTER_PORT 127.0.0.1:{port} is not a rendezvous store (something listens "
         "there, but it does not answer as torch.distributed's TCPStore): start the run with torchrun, or "
         "unset RANK, WORLD_SIZE, MASTER_ADDR and MASTER_PORT"

@@ -21,7 +21,7 @@ from qe.run.cli import hydra_quoted
 from qe.run.launch import train
 from qe.run.outputs import RunOutputs, read_checkpoint
 from qe.run.trainer import TIMING_KEYS
-from tests.conftest import FAST, ROOT, run_cli
+from tests.conftest import FAST, ROOT, refuse_in_process, run_cli
 from tests.run.test_distributed import free_port
 
 SLOW_ENOUGH = [*FAST, "generations=12", "population=200"]  # ~0.1 s a generation: time to hit it
@@ -64,11 +64,11 @@ def test_rerun_in_the_same_directory_resumes_automatically(tmp_path, undisturbed
     assert kept == ["gen_00010.pt", "gen_00011.pt", "gen_00012.pt"]
 
 
-def test_resume_false_refuses_a_directory_holding_a_run(tmp_path):
-    assert run_cli(*FAST, f"hydra.run.dir={tmp_path}").returncode == 0
+def test_resume_false_refuses_a_directory_holding_a_run(compose_cfg, tmp_path):
+    train(compose_cfg(*FAST), str(tmp_path))
     before = (tmp_path / "metrics.jsonl").read_bytes()
-    out = run_cli(*FAST, "resume=false", f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 2 and "already holds a run" in out.stderr
+    code, _, err = refuse_in_process(*FAST, "resume=false", f"hydra.run.dir={tmp_path}")
+    assert code == 2 and "already holds a run" in err
     assert (tmp_path / "metrics.jsonl").read_bytes() == before
 
 

@@ -16,7 +16,7 @@ from qe.run.config import ConfigError
 from qe.run.launch import check_resume, train
 from qe.run.outputs import RunOutputs, read_checkpoint
 from tests.checkouts import other_checkout, run_from, sources_of
-from tests.conftest import FAST, ROOT, run_cli
+from tests.conftest import FAST, ROOT, refuse_in_process, run_cli
 
 BASE = [*FAST, "objective=es", "env.task.batch_size=66", "output.histogram=false"]
 
@@ -47,10 +47,10 @@ def run_dir(finished, tmp_path):
 def refused(run_dir, *overrides):
     """Run the CLI on ``run_dir``; assert one line, exit 2 and no file changed; return the line."""
     before = snapshot(run_dir)
-    out = run_cli(*BASE, *overrides, f"hydra.run.dir={run_dir}")
-    assert out.returncode == 2, out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1, out.stderr
+    code, _, err = refuse_in_process(*BASE, *overrides, f"hydra.run.dir={run_dir}")
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
     assert snapshot(run_dir) == before
     return lines[0]
 
@@ -122,8 +122,8 @@ def test_metrics_without_a_checkpoint_are_refused(run_dir):
 
 
 def test_resume_true_in_an_empty_directory_is_refused(tmp_path):
-    out = run_cli(*BASE, "resume=true", f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 2 and "resume=true but" in out.stderr and "holds no checkpoint" in out.stderr
+    code, _, err = refuse_in_process(*BASE, "resume=true", f"hydra.run.dir={tmp_path}")
+    assert code == 2 and "resume=true but" in err and "holds no checkpoint" in err
 
 
 def test_a_resume_by_other_code_is_one_line_naming_both_and_changes_no_file(run_dir, tmp_path):
@@ -210,9 +210,9 @@ def test_a_bad_value_is_refused_before_anything_is_built(compose_cfg, override, 
 
 @pytest.mark.parametrize("override", ["sigma=nan", "+foo=1", "workers=abc"])
 def test_a_bad_value_is_one_line_and_exit_2_before_any_work(tmp_path, override):
-    out = run_cli(*BASE, override, f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 2 and out.stderr.startswith("error: "), out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+    code, _, err = refuse_in_process(*BASE, override, f"hydra.run.dir={tmp_path}")
+    assert code == 2 and err.startswith("error: "), err
+    assert len(err.strip().splitlines()) == 1
     assert not {"metrics.jsonl", "checkpoint.pt", ".hydra"} & set(os.listdir(tmp_path))
 
 
@@ -226,16 +226,20 @@ FUNCTION = [*FAST, "objective=es", "env=function", "env.dim=4"]
 
 
 def test_a_function_that_raises_at_the_probe_says_what_it_raised(tmp_path):
-    out = run_cli(*FUNCTION, "env.fn=tests.faulty_functions:raises", f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
-    assert "raised RuntimeError: the simulator licence has expired" in out.stderr
-    assert "cannot be built" not in out.stderr
+    code, _, err = refuse_in_process(
+        *FUNCTION, "env.fn=tests.faulty_functions:raises", f"hydra.run.dir={tmp_path}"
+    )
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "raised RuntimeError: the simulator licence has expired" in err
+    assert "cannot be built" not in err
 
 
 def test_a_function_extra_of_the_wrong_shape_is_one_line(tmp_path):
-    out = run_cli(*FUNCTION, "env.fn=tests.faulty_functions:wrong_extra", f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
-    assert "returned 'cost' of shape (1,), expected (2,) or (2, ...)" in out.stderr
+    code, _, err = refuse_in_process(
+        *FUNCTION, "env.fn=tests.faulty_functions:wrong_extra", f"hydra.run.dir={tmp_path}"
+    )
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "returned 'cost' of shape (1,), expected (2,) or (2, ...)" in err
 
 
 def test_a_generation_with_no_valid_offspring_stops_with_one_line(tmp_path):
@@ -277,17 +281,17 @@ def test_a_complete_run_says_so(run_dir):
 def test_a_run_directory_that_is_a_file_is_one_line_before_any_work(tmp_path):
     (tmp_path / "taken").write_text("a file")
     where = tmp_path / "taken" / "run"
-    out = run_cli(*BASE, f"hydra.run.dir={where}")
-    assert out.returncode == 2
-    assert out.stderr.strip() == (
+    code, _, err = refuse_in_process(*BASE, f"hydra.run.dir={where}")
+    assert code == 2
+    assert err.strip() == (
         f"error: hydra.run.dir={where}: {where.parent} is a file, not a directory; choose another"
     )
 
 
 def test_a_read_only_run_directory_is_one_line_before_any_work(mounted_tmpfs):
     disk = mounted_tmpfs("ro,size=1m")
-    out = run_cli(*BASE, f"hydra.run.dir={disk / 'run'}")
-    assert out.returncode == 2
-    assert out.stderr.strip() == (
+    code, _, err = refuse_in_process(*BASE, f"hydra.run.dir={disk / 'run'}")
+    assert code == 2
+    assert err.strip() == (
         f"error: hydra.run.dir={disk / 'run'}: {disk} cannot be written (read-only); choose another"
     )

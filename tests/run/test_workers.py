@@ -1,11 +1,14 @@
 """The worker processes a run starts on this machine (``qe.run.workers``): what they inherit."""
 
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 
+from qe.run.workers import is_stopped
 from tests.conftest import FAST, ROOT
 
 GLOO_PROBE = ["objective=es", "env=function", "env.fn=tests.worker_functions:gloo_interface", "env.dim=4"]
@@ -24,3 +27,23 @@ def test_a_worker_forked_by_the_early_fork_server_runs_gloo_on_loopback(tmp_path
     assert 0 < in_worker.sum() < len(in_worker)  # both ranks evaluated offspring
     assert loopback[in_worker == 1].tolist() == [1.0] * int(in_worker.sum())  # read in the worker
     assert (loopback == 1).all()
+
+
+def test_is_stopped_tells_a_stopped_process_from_a_running_or_missing_one():
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        assert not is_stopped(proc.pid)
+        os.kill(proc.pid, signal.SIGSTOP)
+        deadline = time.monotonic() + 10
+        while not is_stopped(proc.pid):  # the state changes as the signal is delivered
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        os.kill(proc.pid, signal.SIGCONT)
+        deadline = time.monotonic() + 10
+        while is_stopped(proc.pid):
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert not is_stopped(proc.pid)  # reaped: no such process

@@ -80,6 +80,9 @@ class Task(Part, ABC):
         """
         return None
 
+    #: what ``memory_bytes`` counts, and the settings that lower it, as ``qe.run.budget`` names them
+    memory_items: tuple[str, str] = ("the task's evaluation", "the task's settings")
+
     def memory_bytes(self) -> int:
         """About how many bytes the task's evaluation holds in one process (``qe.run.budget``).
 

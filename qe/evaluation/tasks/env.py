@@ -159,6 +159,8 @@ class EnvTask(Task):
         """
         return self._geometry
 
+    memory_items = ("the task's env slots and policies", "the policy's size or env.task.batch_size")
+
     def memory_bytes(self) -> int:
         """The K slots' policies (weights, and the parameter rows that load them: twice more) and
         observation sums.

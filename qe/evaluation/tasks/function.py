@@ -70,6 +70,8 @@ class FunctionTask(Task):
         """D, the function's input length."""
         return self.dim
 
+    memory_items = ("the task's parameter rows of a call", "env.task.chunk")
+
     def memory_bytes(self) -> int:
         """A chunk's parameter rows and the noise they are built from.
 

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import POINT_FAST, ROOT, run_cli
+from qe.run.launch import train
+from tests.conftest import POINT_FAST, ROOT, refuse_in_process, run_cli
 from tests.run.loggers import wandb_records
 
 RUN = [*[o for o in POINT_FAST if o != "logger=local"], "logger=wandb", "logger.mode=offline"]
@@ -60,16 +61,15 @@ def test_resumed_run_continues_the_same_wandb_run(tmp_path):
     assert sorted(steps) == [0, 1, 2, 3, 4]
 
 
-def test_local_logger_writes_no_wandb_files(tmp_path):
-    out = run_cli(*POINT_FAST, f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 0, out.stderr
+def test_local_logger_writes_no_wandb_files(compose_cfg, tmp_path):
+    train(compose_cfg(*POINT_FAST), str(tmp_path))
     assert (tmp_path / "metrics.jsonl").exists() and not (tmp_path / "wandb").exists()
 
 
 def test_unknown_wandb_mode_is_refused(tmp_path):
-    out = run_cli(*RUN, "logger.mode=sometimes", f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 2
-    assert "sometimes" in out.stderr and "offline" in out.stderr and "Traceback" not in out.stderr
+    code, _, err = refuse_in_process(*RUN, "logger.mode=sometimes", f"hydra.run.dir={tmp_path}")
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "logger.mode='sometimes' is not allowed; it must be one of" in err and "offline" in err
     assert not (tmp_path / "metrics.jsonl").exists()
 
 
