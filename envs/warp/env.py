@@ -9,8 +9,10 @@ mass) and ``escaped``. Each step computes them in torch from warp's arrays, on w
 world at once; the slots whose episode ended wait, their worlds held in their final state and their outputs
 unchanged, until the slot is reset.
 
-The framework's policies run on the CPU: the actions are copied to the device and the outputs (observation,
-reward, ends, ``fitness``, ``bc``) to the host once a step, K rows each (no copies on the CPU device).
+Two ways to step it: TorchRL's ``step`` (what ``EnvTask``'s CPU policies use: the actions are copied to the
+device and the outputs to the host once a step, K rows each), and ``start`` / ``advance`` on the device
+alone (``DeviceEnvTask``'s policies, run on the same device: ``device_outputs`` holds the outputs there,
+and nothing is copied per step).
 """
 
 from __future__ import annotations
@@ -162,6 +164,8 @@ class WarpEnv(EnvBase):
             "escaped": torch.zeros(n, dtype=torch.bool),
             "direction": torch.zeros(n, 2),
         }
+        #: the same outputs on the device, what ``advance`` updates (``out`` is their host copy)
+        self.device_outputs = {key: value.to(dev, copy=True) for key, value in self.out.items()}
         keys = ("observation", "reward", "done", "terminated", "truncated", *self.info_keys)
         self._outputs = TensorDict._new_unsafe({k: self.out[k] for k in keys}, batch_size=self.batch_size)
 
@@ -264,11 +268,26 @@ class WarpEnv(EnvBase):
         if tensordict is not None and "episode_seed" in tensordict.keys():
             seeds = tensordict["episode_seed"].reshape(n).tolist()
         rows = torch.nonzero(mask).reshape(-1)
+        self.start(rows, [seeds[i] for i in rows.tolist()])
+        return self._state(reward=False)
+
+    def start(self, rows: torch.Tensor, seeds: Sequence[int | None]) -> None:
+        """Start an episode in each of the slots ``rows``, seeded with ``seeds``: gymnasium's reset on the
+        CPU, written into the slots' worlds and outputs (on the host and on the device); the other slots
+        are left as they are.
+
+        Args:
+            rows: the slots, an int64 tensor (r,) on the CPU.
+            seeds: each slot's episode seed (None: unseeded), r of them.
+
+        Raises:
+            SlotError: a slot's reset raised.
+        """
         task, physics, out = self.task, self.task.physics, self.out
         qpos, qvel, before = [], [], []
-        for i in rows.tolist():  # gymnasium's reset on the CPU, then written into the slot's world
+        for i, seed in zip(rows.tolist(), seeds, strict=True):  # gymnasium's reset, then into the world
             try:
-                obs, info = task.reset(seed=seeds[i])
+                obs, info = task.reset(seed=seed)
             except Exception as err:
                 raise SlotError(i, err) from err
             qpos.append(torch.from_numpy(physics.qpos.copy()))
@@ -278,17 +297,23 @@ class WarpEnv(EnvBase):
             out["direction"][i] = torch.as_tensor(np.array(task.direction))
             for key in self.info_keys:
                 out[key][i] = torch.as_tensor(info[key])
-        if len(rows):
-            dev = self.worlds.torch_device
-            self.worlds.set_state(rows, torch.stack(qpos), torch.stack(qvel))
-            on = rows.to(dev)
-            self.before[on] = torch.stack(before).to(dev)
-            self.directions[on] = out["direction"][rows].to(dev)
-            self.steps[on], self.running[on] = 0, True
-            out["reward"][rows] = 0.0
-            for key in ("done", "terminated", "truncated"):
-                out[key][rows] = False
-        return self._state(reward=False)
+        if not len(rows):
+            return
+        dev = self.worlds.torch_device
+        self.worlds.set_state(rows, torch.stack(qpos), torch.stack(qvel))
+        on = rows.to(dev)
+        self.before[on] = torch.stack(before).to(dev)
+        self.directions[on] = out["direction"][rows].to(dev)
+        self.steps[on], self.running[on] = 0, True
+        out["reward"][rows] = 0.0
+        for key in ("done", "terminated", "truncated"):
+            out[key][rows] = False
+        for key, value in self.device_outputs.items():
+            value[on] = out[key][rows].to(dev)
+
+    def idle(self) -> None:
+        """Every slot waits (its world held, its outputs kept) until ``start`` starts an episode in it."""
+        self.running.zero_()
 
     def _state(self, reward: bool) -> TensorDict:
         keys = ("observation", "done", "terminated", "truncated", *self.info_keys)
@@ -296,8 +321,24 @@ class WarpEnv(EnvBase):
         return TensorDict._new_unsafe({k: self.out[k].clone() for k in keys}, batch_size=self.batch_size)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self.advance(tensordict.get("action"))
+        for key, value in self.device_outputs.items():
+            self.out[key].copy_(value)  # to the host: one copy a key
+        return self._outputs if self.reuse_outputs else self._state(reward=True)
+
+    def advance(self, action: torch.Tensor) -> dict[str, torch.Tensor]:
+        """One step of every running slot with ``action``, on the device: the slots whose episode ended
+        before it wait, their worlds held and their outputs unchanged.
+
+        Args:
+            action: the slots' actions (K, act_dim), on any device (clipped to the action space).
+
+        Returns:
+            ``device_outputs``, updated in place: observation, reward, done, terminated, truncated and the
+            per-episode keys, K rows each.
+        """
         w, running = self.worlds, self.running
-        action = tensordict.get("action").to(w.torch_device, torch.float32).reshape(w.nworld, -1)
+        action = action.to(w.torch_device, torch.float32).reshape(w.nworld, -1)
         held = [view.clone() for view in (w.qpos, w.qvel, w.qacc_warmstart, w.time)]  # ended worlds' state
         w.ctrl.copy_(torch.minimum(torch.maximum(action, self.low), self.high))
         w.step()
@@ -322,14 +363,12 @@ class WarpEnv(EnvBase):
             "bc": bc,
             "escaped": escaped,
         }
-        mask = running.cpu()
         for key, value in new.items():
-            target = self.out[key]
-            value = value.cpu()
-            rows = mask.reshape(-1, *([1] * (value.dim() - 1)))
+            target = self.device_outputs[key]
+            rows = running.reshape(-1, *([1] * (value.dim() - 1)))
             target.copy_(torch.where(rows, value, target))
         self.running &= ~(terminated | truncated)
-        return self._outputs if self.reuse_outputs else self._state(reward=True)
+        return self.device_outputs
 
     def _set_seed(self, seed: int | None) -> None:
         self.task.reset(seed=seed)

@@ -132,19 +132,24 @@ class Offspring:
         """The number of offspring P."""
         return int(self.signs.shape[0])
 
-    def params(self, index: Tensor | slice | None = None) -> Tensor:
-        """θ_i for the offspring in ``index`` (all if None), materialised on demand.
+    def params(self, index: Tensor | slice | None = None, device: torch.device | str | None = None) -> Tensor:
+        """θ_i = μ + σ·s_i·ε_i for the offspring in ``index`` (all if None), materialised on demand, on
+        ``device`` from the noise table's copy there (the same float32 operations, so the same bits as on
+        the CPU).
 
         Args:
             index: which offspring: a (k,) integer tensor, a slice, or None for all P.
+            device: where to build them; None: the CPU.
 
         Returns:
             A (k, D) tensor of their parameters.
         """
         if index is None:
             index = slice(None)
-        eps = self.noise.get(self.offsets[self.noise_index[index]], self.center.shape[0])
-        return self.center + self.sigma * self.signs[index, None] * eps
+        offsets = self.offsets[self.noise_index[index]]
+        eps = self.noise.get(offsets, self.center.shape[0], device)
+        signs = self.signs[index, None].to(eps.device)
+        return self.center.to(eps.device) + self.sigma * signs * eps
 
 
 @dataclass

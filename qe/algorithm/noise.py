@@ -39,6 +39,7 @@ class NoiseTable:
         self.seed = check_seed("seed", seed)
         gen = torch.Generator().manual_seed(self.seed)
         self.table = torch.randn(self.size, generator=gen, dtype=torch.float32)
+        self._copies: dict[torch.device, Tensor] = {}  # the table on other devices (``on``)
 
     def check_dim(self, dim: int) -> None:
         """``check_table_size`` of this table.
@@ -65,17 +66,37 @@ class NoiseTable:
         self.check_dim(dim)
         return torch.randint(0, self.size - dim + 1, (count,), generator=generator, dtype=torch.int64)
 
-    def get(self, offsets: Tensor, dim: int) -> Tensor:
-        """The noise vectors (len(offsets), dim) starting at ``offsets`` (a copy of those rows only).
+    def get(self, offsets: Tensor, dim: int, device: torch.device | str | None = None) -> Tensor:
+        """The noise vectors (len(offsets), dim) starting at ``offsets`` (a copy of those rows only), read
+        from the table's copy on ``device`` (made on first use and kept: a GPU builds the offspring from
+        it without a copy from the host per generation).
 
         Args:
             offsets: the slices' first indices, an integer tensor (flattened).
             dim: the slices' length D.
+            device: where the rows are made; None: the CPU.
 
         Returns:
             A float32 tensor (len(offsets), dim), row j being table[offsets[j] : offsets[j] + dim].
         """
-        return self.table.unfold(0, dim, 1)[offsets.reshape(-1)]
+        table = self.on(device)
+        return table.unfold(0, dim, 1)[offsets.reshape(-1).to(table.device)]
+
+    def on(self, device: torch.device | str | None) -> Tensor:
+        """The table on ``device`` (None: the CPU), copied there once.
+
+        Args:
+            device: the device.
+
+        Returns:
+            The float32 table (size,).
+        """
+        where = torch.device("cpu" if device is None else device)
+        if where.type == "cpu":
+            return self.table
+        if where not in self._copies:
+            self._copies[where] = self.table.to(where)
+        return self._copies[where]
 
     def weighted_sum(self, offsets: Tensor, weights: Tensor, dim: int) -> Tensor:
         """Σ_j w_j ε_j over the noise vectors at ``offsets``, reading each slice in place (no copies).

@@ -45,7 +45,9 @@ class Jobs:
 
     Args:
         total: the number of jobs n.
-        params: ``params(indices)`` returns the parameter vectors of those jobs, a (k, D) tensor.
+        params: ``params(indices)`` returns the parameter vectors of those jobs, a (k, D) tensor;
+            ``params(indices, device)`` builds them on that device (what ``DeviceEpisodes`` asks; the
+            trainer's jobs offer it, bit for bit the rows built on the CPU).
         seeds: the episode seeds, an int64 tensor (n,).
         record: whether each job's episode records its observations, a bool tensor (n,).
     """

@@ -127,11 +127,11 @@ class Evaluator:
         )  # fmt: skip
         center = offspring.center
 
-        def params(idx: Tensor) -> Tensor:
-            rows = center.expand(idx.numel(), -1).clone()
+        def params(idx: Tensor, device: torch.device | str | None = None) -> Tensor:
+            rows = center.to(device).expand(idx.numel(), -1).clone()
             own = idx < p
             if own.any():
-                rows[own] = offspring.params(idx[own])
+                rows[own.to(rows.device)] = offspring.params(idx[own], device)
             return rows
 
         jobs = Jobs(p + c, params, seeds, torch.cat([record, torch.zeros(c, dtype=torch.bool)]))
@@ -151,8 +151,8 @@ class Evaluator:
         m = measurement
         seeds = episode_seeds(m.seed, m.generation, torch.arange(m.episodes), stream=CENTER_STREAM)
         rows = m.params.detach().clone()
-        jobs = Jobs(m.episodes, lambda idx: rows.expand(idx.numel(), -1).clone(), seeds,
-                    torch.zeros(m.episodes, dtype=torch.bool))  # fmt: skip
+        jobs = Jobs(m.episodes, lambda idx, device=None: rows.to(device).expand(idx.numel(), -1).clone(),
+                    seeds, torch.zeros(m.episodes, dtype=torch.bool))  # fmt: skip
         return self.run(jobs, m.tag, m.generation, 0)[0]
 
     def run(self, jobs: Jobs, tag: str, generation: int, offspring: int) -> tuple[Evaluation, float]:

@@ -92,6 +92,15 @@ def test_a_request_measures_its_centre_once(noise):
             Request(off, **bad)
 
 
+def test_offspring_built_on_a_device_are_the_cpu_s_rows(noise):
+    off = sample(torch.randn(5), noise, 8, 0.1, True, seed=3, generation=7)
+    idx = torch.tensor([6, 1, 4])
+    assert torch.equal(off.params(idx, "cpu"), off.params(idx))
+    on_meta = off.params(idx, "meta")  # another device: built there, from the table's copy there
+    assert on_meta.device.type == "meta" and on_meta.shape == (3, 5)
+    assert noise.on(None) is noise.table and noise.on("meta") is noise.on("meta")  # copied once
+
+
 def test_noise_table_is_reproducible_and_bounded():
     a, b = NoiseTable(1000, seed=5), NoiseTable(1000, seed=5)
     assert torch.equal(a.table, b.table)

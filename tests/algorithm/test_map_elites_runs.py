@@ -14,7 +14,7 @@ from qe.run.config import ConfigError
 from qe.run.launch import train
 from qe.run.outputs import read_checkpoint, state_digest
 from qe.run.trainer import TIMING_KEYS
-from tests.conftest import FAST, ME_METHODS, POINT_FAST, run_cli
+from tests.conftest import FAST, ME_METHODS, POINT_FAST, refuse_in_process, run_cli
 from tests.run.loggers import wandb_records
 
 QD_KEYS = ("archive_size", "coverage", "qd_score", "best_fitness", "explore", "parent_cell", "archive_status")
@@ -210,9 +210,10 @@ def test_bad_archive_settings_are_one_line_before_any_work(tmp_path, override, m
         override = ["env=gym", "env.id=Pendulum-v1", "env.outcome.bc=['obs[0]']", "+archive@env.archive=grid"]
     else:
         override = [override]
-    out = run_cli(*fast, "objective=me_es_explore_exploit", *override, f"hydra.run.dir={tmp_path / 'run'}")
-    assert out.returncode == 2 and out.stderr.startswith(message), out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+    args = (*fast, "objective=me_es_explore_exploit", *override, f"hydra.run.dir={tmp_path / 'run'}")
+    code, _, err = refuse_in_process(*args)
+    assert code == 2 and err.startswith(message), err
+    assert len(err.strip().splitlines()) == 1
     assert (
         not (tmp_path / "run" / "metrics.jsonl").exists()
         and not (tmp_path / "run" / "checkpoint.pt").exists()

@@ -18,6 +18,7 @@ CHOICES = {
     ("mujoco.yaml", "task.batch_size"): "the robots' K is timed on the machine at start-up (auto)",
     ("walker.yaml", "task.batch_size"): "the robots' K is timed on the machine at start-up (auto)",
     ("gym.yaml", "task.batch_size"): "any gymnasium env's K is timed on the machine at start-up (auto)",
+    ("warp.yaml", "task.batch_size"): "the CPU device's worlds (the configs' device): few, for checks",
     ("raw.yaml", "mode"): "the raw-weights ranker, E-ES (entropy)'s, is this file's choice",
 }
 

@@ -30,6 +30,9 @@ FREE_STEPS = {"qe/MujocoAnt-v0": 20, "qe/MujocoHumanoid-v0": 15}
 #: the largest differences allowed: absolute, except ``obs`` (relative to 1 + |C's value|)
 TOLERANCE = {"qpos": 2e-5, "qvel": 5e-4, "obs": 2e-3, "reward": 1e-4, "bc": 2e-5, "fitness": 2e-5}
 ONE_STEP_TOLERANCE = {"qpos": 2e-6, "qvel": 5e-4, "obs": 1e-3, "reward": 1e-4, "bc": 2e-6, "fitness": 2e-6}
+#: the maze's torso is 25–60 m from the origin, where float32's spacing is 2–4 µm: its positions to that,
+#: and the forward reward (the x moved, over a step's simulated time) to that spacing over the step
+MAZE_ONE_STEP = {**ONE_STEP_TOLERANCE, "qpos": 1e-5, "bc": 1e-5, "fitness": 1e-5, "reward": 5e-4}
 
 
 def reset_all(env: WarpEnv) -> TensorDict:
@@ -81,7 +84,7 @@ def test_whole_episodes_agree_with_c_mujoco_before_the_first_landing(env_id):
     assert all(worst[key] <= TOLERANCE[key] for key in TOLERANCE), worst
 
 
-@pytest.mark.parametrize("env_id", sorted(FREE_STEPS))
+@pytest.mark.parametrize("env_id", [*sorted(FREE_STEPS), "qe/MujocoAntMaze-v0"])
 def test_every_step_from_the_c_state_agrees(env_id):
     """40 steps, landings and falls included (falls do not end these episodes): each warp step starts from
     the C world's state after its step."""
@@ -103,7 +106,8 @@ def test_every_step_from_the_c_state_agrees(env_id):
             for key, value in differences(env, nxt, i, c_step, task.unwrapped.data).items():
                 worst[key] = max(worst[key], value)
         td = nxt
-    assert all(worst[key] <= ONE_STEP_TOLERANCE[key] for key in ONE_STEP_TOLERANCE), worst
+    tolerance = MAZE_ONE_STEP if "Maze" in env_id else ONE_STEP_TOLERANCE
+    assert all(worst[key] <= tolerance[key] for key in tolerance), {k: float(v) for k, v in worst.items()}
 
 
 def test_ended_episodes_wait_and_a_slot_resets_alone():
