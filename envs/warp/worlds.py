@@ -73,8 +73,9 @@ class WarpWorlds:
         import warp as wp
 
         wp.config.quiet = True  # warp prints a line per kernel module it loads: kept out of a run's output
-        wp.config.log_level = getattr(wp, "LOG_WARNING", 30)  # (the setting warp 1.20 reads; its warnings stay)
+        wp.config.log_level = getattr(wp, "LOG_WARNING", 30)  # (what warp 1.20 reads; warnings stay)
         import mujoco_warp as mjw  # (after: importing it initialises warp, which prints unless quiet)
+
         if nworld < 1:
             raise ValueError(f"nworld={nworld} is not allowed; it must be at least 1")
         self.wp, self.mjw = wp, mjw

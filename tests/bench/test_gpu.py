@@ -28,7 +28,8 @@ def test_the_two_policy_forms_compute_the_same_actions():
 
 
 def test_a_generation_reports_its_time_and_no_peak_memory_on_the_cpu(capsys):
-    results = bench_gpu(["--worlds", "2", "--robots", "ant", "--steps", "2", "--rounds", "1", "--generation",
-                         "--population", "3", "--generation-worlds", "2", "--generation-steps", "2"])  # fmt: skip
+    small = ["--worlds", "2", "--robots", "ant", "--steps", "2", "--rounds", "1"]
+    generation = ["--generation", "--population", "3", "--generation-worlds", "2", "--generation-steps", "2"]
+    results = bench_gpu([*small, *generation])
     assert results["generation"]["population"] == 3 and results["generation"]["seconds"] > 0
     assert results["generation"]["peak_memory_bytes"] is None
