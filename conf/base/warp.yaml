@@ -15,6 +15,8 @@ task:
     info_keys: ${env.info_keys}
     gym_kwargs: ${env.kwargs}
     device: cpu           # the device: cuda:0, or cuda:local_rank (one GPU per torchrun rank); cpu for checks
+    nconmax: 64           # the contacts allocated a world, and the constraint rows: a wave whose worlds
+    njmax: 256            # outgrow them stops with a line saying so (MuJoCo Warp would drop the excess)
   max_steps: 1000         # gymnasium's own time limit (1000 steps) ends episodes at the same step
   batch_size: 16          # N, the worlds a wave of episodes runs in; on a GPU thousands (env.task.batch_size=4096)
   obs_record_prob: 0.01

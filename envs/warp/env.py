@@ -335,7 +335,7 @@ class WarpEnv(EnvBase):
 
         Returns:
             ``device_outputs``, updated in place: observation, reward, done, terminated, truncated and the
-            per-episode keys, K rows each.
+                per-episode keys, K rows each.
         """
         w, running = self.worlds, self.running
         action = action.to(w.torch_device, torch.float32).reshape(w.nworld, -1)

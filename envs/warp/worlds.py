@@ -87,6 +87,13 @@ class WarpWorlds:
             self.data = mjw.put_data(model, data, nworld=nworld, nconmax=nconmax, njmax=njmax)
         for name in VIEWS:
             setattr(self, name, wp.to_torch(getattr(self.data, name)))
+        self.nconmax, self.njmax = nconmax, njmax
+        #: each world's overflow bits, mujoco_warp's ``Data.overflow`` (set by a step, kept until cleared)
+        self.overflow = wp.to_torch(self.data.overflow)
+        self.dropping = int(
+            mjw.OverflowType.NEFC | mjw.OverflowType.BROADPHASE | mjw.OverflowType.NARROWPHASE
+            | mjw.OverflowType.CCD
+        )  # fmt: skip
         self.graph = None
         if graph and self.device.is_cuda:  # compiled by a first step, then captured (reset later)
             self._launch()
@@ -112,6 +119,20 @@ class WarpWorlds:
             self._launch()
         if cuda:
             self.wp.synchronize_device(self.device)
+
+    def overflowed(self) -> torch.Tensor:
+        """The worlds whose contacts or constraints outgrew what was allocated (``nconmax`` contacts,
+        ``njmax`` constraint rows a world) since the last ``clear_overflow``: MuJoCo Warp drops the excess,
+        so their physics is not MuJoCo's. One read of a (N,) array (a host sync on a GPU).
+
+        Returns:
+            A bool tensor (N,) on the CPU.
+        """
+        return (self.overflow & self.dropping).cpu() != 0
+
+    def clear_overflow(self) -> None:
+        """Forget the overflows seen so far (``overflowed``)."""
+        self.overflow.zero_()
 
     def set_state(self, rows: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         """Put the worlds ``rows`` in the state (qpos, qvel) with no solver warm start, zero controls and

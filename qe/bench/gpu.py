@@ -31,7 +31,11 @@ NEVER_ENDING = {"terminate_when_unhealthy": False, "max_episode_steps": 10**9}
 
 
 def sync(device: torch.device | str) -> None:
-    """Waits for the device's queued work (a GPU's kernels run asynchronously)."""
+    """Waits for the device's queued work (a GPU's kernels run asynchronously).
+
+    Args:
+        device: the device.
+    """
     if torch.device(device).type == "cuda":
         torch.cuda.synchronize(device)
 
@@ -114,7 +118,7 @@ def policy_forms(policy: MLPPolicy, n: int, device: torch.device | str, rounds: 
 
     Returns:
         {"build_us", "materialised_us", "paired_us", "paired_vs_materialised" (a time ratio),
-        "max_abs_difference"}.
+            "max_abs_difference"}.
     """
     d, sigma = policy.num_params, 0.02
     mu = policy.init_params(torch.Generator().manual_seed(0)).to(device)
@@ -164,12 +168,29 @@ def policy_forms(policy: MLPPolicy, n: int, device: torch.device | str, rounds: 
 
 
 def peak_memory(device: torch.device | str) -> int | None:
-    """The device's peak allocated bytes since the last reset (CUDA's allocator); None on the CPU."""
+    """The device's peak allocated bytes since the last reset (CUDA's allocator).
+
+    Args:
+        device: the device.
+
+    Returns:
+        The bytes; None on the CPU.
+    """
     return torch.cuda.max_memory_allocated(device) if torch.device(device).type == "cuda" else None
 
 
 def make_task(robot: str, worlds: int, steps: int, device: str) -> DeviceEnvTask:
-    """The robot's never-ending task of N worlds on ``device``."""
+    """The robot's never-ending task of N worlds on ``device``.
+
+    Args:
+        robot: ``ant`` or ``humanoid``.
+        worlds: N.
+        steps: each episode's steps.
+        device: the warp device.
+
+    Returns:
+        The task.
+    """
     from qe.envs.warp import make_warp_env
 
     make = partial(make_warp_env, env_id=ROBOTS[robot], info_keys=("fitness", "bc"), gym_kwargs=NEVER_ENDING,

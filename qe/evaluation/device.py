@@ -18,7 +18,7 @@ from torch import Tensor
 from qe import stopping
 
 from .policy import ACTIVATIONS, TANH, MLPPolicy
-from .records import EMPTY, Evaluation, Jobs, concat
+from .records import EMPTY, EpisodeError, Evaluation, Jobs, concat
 
 RESULT_KEYS = ("fitness", "bc")
 
@@ -78,6 +78,11 @@ class DeviceEpisodes:
         obs_clip: the bound of a normalised observation.
         max_steps: the most env steps of an episode.
         extra_keys: the env's further per-episode entries to keep as extras.
+        name: the env's name, for an ``EpisodeError``.
+
+    Raises:
+        EpisodeError: a wave's worlds outgrew their contacts or constraint rows (MuJoCo Warp drops the
+            excess, so those episodes are not MuJoCo's physics), naming the first such job.
     """
 
     def __init__(
@@ -91,6 +96,7 @@ class DeviceEpisodes:
         obs_clip: float,
         max_steps: int,
         extra_keys: Sequence[str] = (),
+        name: str = "env",
     ) -> None:
         self.env, self.policy, self.jobs, self.work = env, policy, jobs, work
         self.device = env.worlds.torch_device
@@ -99,6 +105,7 @@ class DeviceEpisodes:
         self.clip, self.max_steps = float(obs_clip), int(max_steps)
         self.keys = (*RESULT_KEYS, *extra_keys)
         self.extra_keys = tuple(extra_keys)
+        self.name = name
 
     def run(self) -> Evaluation:
         """Every job's episode, wave after wave.
@@ -123,6 +130,27 @@ class DeviceEpisodes:
         norm = ((obs.double() - self.mean) / self.std).clamp(-self.clip, self.clip)
         return torch.nan_to_num(norm, nan=0.0).float()
 
+    def check_room(self, idx: Tensor) -> None:
+        """Refuse a wave in which a world outgrew what MuJoCo Warp allocated (``WarpWorlds.overflowed``).
+
+        Args:
+            idx: the wave's jobs, slot i running job ``idx[i]``.
+
+        Raises:
+            EpisodeError: naming the first such job and how to give the worlds more room.
+        """
+        worlds = self.env.worlds
+        over = worlds.overflowed()[: idx.numel()]
+        if not bool(over.any()):
+            return
+        first = int(idx[int(torch.nonzero(over)[0])])
+        cause = RuntimeError(
+            f"MuJoCo Warp ran out of contacts or constraint rows in {int(over.sum())} of {idx.numel()} "
+            f"worlds (nconmax={worlds.nconmax}, njmax={worlds.njmax} a world) and dropped the excess: raise "
+            "env.task.make_env.nconmax and env.task.make_env.njmax"
+        )
+        raise EpisodeError(self.name, first, int(self.jobs.seeds[first]), cause)
+
     def wave(self, idx: Tensor) -> Evaluation:
         """The episodes of the jobs ``idx`` (at most N), started together in slots 0..n − 1.
 
@@ -137,6 +165,7 @@ class DeviceEpisodes:
         policies = DevicePolicies(self.policy, self.jobs.params(idx, dev))
         env.idle()  # the slots beyond n (and any left running by the last wave) wait
         env.start(torch.arange(n), self.jobs.seeds[idx].tolist())
+        env.worlds.clear_overflow()
         record = self.jobs.record[idx].to(dev)
         obs_sum = torch.zeros(n, self.policy.obs_dim, dtype=torch.float64, device=dev)
         obs_sumsq = torch.zeros_like(obs_sum)
@@ -165,6 +194,7 @@ class DeviceEpisodes:
             running &= ~ended
             if not bool(running.any()):  # one host sync a step: whether to go on
                 break
+        self.check_room(idx)
         fitness, bc = kept["fitness"], kept["bc"].reshape(n, -1)
         invalid = broken_seen | ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(1)
         recorded = record & ~broken_seen  # as EpisodeStream: what a finite episode saw counts

@@ -9,7 +9,7 @@ import torch
 
 from qe.evaluation.device import DeviceEpisodes, DevicePolicies
 from qe.evaluation.policy import MLPPolicy
-from qe.evaluation.records import Jobs
+from qe.evaluation.records import EpisodeError, Jobs
 from qe.evaluation.rollout import EpisodeStream
 from qe.evaluation.work import LocalWork
 
@@ -104,3 +104,17 @@ def test_waves_repeat_exactly_whatever_their_size():
     order = torch.argsort(halves.indices)
     assert np.array_equal(first.fitness.numpy(), halves.fitness[order].numpy())
     assert torch.equal(first.bc, halves.bc[order])
+
+
+def test_a_wave_whose_worlds_outgrow_their_constraint_rows_is_an_error_naming_the_setting():
+    env = make_warp_env(2, "qe/MujocoHumanoid-v0", ["fitness", "bc"], {"terminate_when_unhealthy": False},
+                        "cpu", 64, 2)  # fmt: skip  (2 constraint rows a world: the first landing outgrows them)
+    try:
+        jobs = jobs_of(MLPPolicy(env.obs_dim, 17), 2)
+        with pytest.raises(EpisodeError) as err:
+            run(DeviceEpisodes, env, jobs, max_steps=40)
+    finally:
+        env.close()
+    assert "ran out of contacts or constraint rows in " in str(err.value.cause)
+    assert "(nconmax=64, njmax=2 a world)" in str(err.value.cause) and "env.task.make_env.njmax" in str(err.value)
+    assert err.value.job in (0, 1) and err.value.seed == 10 + err.value.job

@@ -62,5 +62,14 @@ class DeviceEnvTask(EnvTask):
         """
         mean, std = self.obs_norm.frozen()
         return DeviceEpisodes(
-            self.env, self.policy, jobs, work, mean, std, self.obs_norm.clip, self.max_steps, self.extra_keys
+            self.env,
+            self.policy,
+            jobs,
+            work,
+            mean,
+            std,
+            self.obs_norm.clip,
+            self.max_steps,
+            self.extra_keys,
+            self.name,
         ).run()
