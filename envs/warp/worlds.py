@@ -84,6 +84,7 @@ class WarpWorlds:
         self.frame_skip, self.nworld = frame_skip, nworld
         with wp.ScopedDevice(self.device):
             self.model = mjw.put_model(model)
+            self.model.opt.warn_overflow = 0  # no print a step: overflowed() reads the bits, said once
             self.data = mjw.put_data(model, data, nworld=nworld, nconmax=nconmax, njmax=njmax)
         for name in VIEWS:
             setattr(self, name, wp.to_torch(getattr(self.data, name)))
