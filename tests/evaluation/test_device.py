@@ -107,8 +107,8 @@ def test_waves_repeat_exactly_whatever_their_size():
 
 
 def test_a_wave_whose_worlds_outgrow_their_constraint_rows_is_an_error_naming_the_setting():
-    env = make_warp_env(2, "qe/MujocoHumanoid-v0", ["fitness", "bc"], {"terminate_when_unhealthy": False},
-                        "cpu", 64, 2)  # fmt: skip  (2 constraint rows a world: the first landing outgrows them)
+    never = {"terminate_when_unhealthy": False}
+    env = make_warp_env(2, "qe/MujocoHumanoid-v0", ["fitness", "bc"], never, "cpu", 64, 2)  # 2 rows a world
     try:
         jobs = jobs_of(MLPPolicy(env.obs_dim, 17), 2)
         with pytest.raises(EpisodeError) as err:
@@ -116,5 +116,6 @@ def test_a_wave_whose_worlds_outgrow_their_constraint_rows_is_an_error_naming_th
     finally:
         env.close()
     assert "ran out of contacts or constraint rows in " in str(err.value.cause)
-    assert "(nconmax=64, njmax=2 a world)" in str(err.value.cause) and "env.task.make_env.njmax" in str(err.value)
+    assert "(nconmax=64, njmax=2 a world)" in str(err.value.cause)
+    assert "env.task.make_env.njmax" in str(err.value)
     assert err.value.job in (0, 1) and err.value.seed == 10 + err.value.job
