@@ -7,7 +7,8 @@ count N; and the two forms of the N policies' forward pass on that device (``pol
 Falls do not end the episodes here, so both loops do the same physics. On the CPU device use small N
 (``--worlds 8 32``); on a GPU the issue's sizes are 1,024, 4,096 and 10,000 (``--device cuda:0``), and
 ``--generation`` adds a paper-scale generation's time and peak memory (P = 10,000 offspring of the
-Humanoid, 1000-step episodes: ``--generation-steps 1000``). Prints one JSON line.
+Humanoid, 1000-step episodes: ``--generation-steps 1000``) and the same work on this machine's CPU path, one
+core, for scale. Prints one JSON line.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from qe.algorithm.noise import NoiseTable
 from qe.evaluation.device import DeviceEpisodes, DevicePolicies
 from qe.evaluation.policy import MLPPolicy
 from qe.evaluation.records import Jobs
-from qe.evaluation.tasks import DeviceEnvTask
+from qe.evaluation.rollout import EpisodeStream
+from qe.evaluation.tasks import DeviceEnvTask, EnvTask
 from qe.evaluation.work import LocalWork
 
 ROBOTS = {"ant": "qe/MujocoAnt-v0", "humanoid": "qe/MujocoHumanoid-v0"}
@@ -62,7 +64,7 @@ def bare_rate(task: DeviceEnvTask, steps: int) -> float:
     return worlds.nworld * steps / (time.perf_counter() - start)
 
 
-def offspring_jobs(task: DeviceEnvTask, n: int, sigma: float = 0.02) -> Jobs:
+def offspring_jobs(task: EnvTask, n: int, sigma: float = 0.02) -> Jobs:
     """``n`` offspring θ_i = θ_0 + σ·ε_i of the task's initial policy, built where they are asked for.
 
     Args:
@@ -226,9 +228,38 @@ def measure(robot: str, worlds: int, steps: int, rounds: int, device: str) -> di
     }
 
 
+def cpu_path_seconds(population: int, steps: int, slots: int = 8) -> float:
+    """The same generation on this machine's CPU path, for scale: ``env=mujoco_humanoid``'s C MuJoCo
+    worlds (``K = slots``, one core) and the rollout loop's compiled policies (``EnvTask``).
+
+    Args:
+        population: P.
+        steps: each episode's steps (falls not ending them).
+        slots: K.
+
+    Returns:
+        The generation's seconds on one core.
+    """
+    from qe.evaluation.tasks import make_gym_env
+
+    make = partial(make_gym_env, env_id=ROBOTS["humanoid"], info_keys=("fitness", "bc"),
+                   gym_kwargs=NEVER_ENDING)  # fmt: skip
+    task = EnvTask(make, max_steps=steps, batch_size=slots)
+    jobs = offspring_jobs(task, population)
+    mean, std = task.obs_norm.frozen()
+    start = time.perf_counter()
+    EpisodeStream(
+        task.env, task.policy, jobs, LocalWork(population), mean, std, task.obs_norm.clip, steps
+    ).run()
+    seconds = time.perf_counter() - start
+    task.env.close()
+    return seconds
+
+
 def generation(population: int, worlds: int, steps: int, device: str) -> dict:
     """A generation of ``population`` Humanoid offspring in waves of N worlds, ``steps``-step episodes
-    that end only at the limit: its seconds and the device's peak memory.
+    that end only at the limit: its seconds and the device's peak memory, and the same work's seconds on
+    this machine's CPU path (``cpu_path_seconds``, one core).
 
     Args:
         population: P.
@@ -237,7 +268,8 @@ def generation(population: int, worlds: int, steps: int, device: str) -> dict:
         device: the device.
 
     Returns:
-        {"population", "worlds", "steps", "seconds", "peak_memory_bytes" (None on the CPU)}.
+        {"population", "worlds", "steps", "seconds", "peak_memory_bytes" (None on the CPU),
+            "cpu_path_seconds_one_core"}.
     """
     task = make_task("humanoid", worlds, steps, device)
     dev = task.env.worlds.torch_device
@@ -253,7 +285,8 @@ def generation(population: int, worlds: int, steps: int, device: str) -> dict:
     seconds = time.perf_counter() - start
     task.env.close()
     return {"population": population, "worlds": worlds, "steps": steps, "seconds": round(seconds, 2),
-            "peak_memory_bytes": peak_memory(dev)}  # fmt: skip
+            "peak_memory_bytes": peak_memory(dev),
+            "cpu_path_seconds_one_core": round(cpu_path_seconds(population, steps), 2)}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> dict:

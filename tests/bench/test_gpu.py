@@ -33,3 +33,4 @@ def test_a_generation_reports_its_time_and_no_peak_memory_on_the_cpu(capsys):
     results = bench_gpu([*small, *generation])
     assert results["generation"]["population"] == 3 and results["generation"]["seconds"] > 0
     assert results["generation"]["peak_memory_bytes"] is None
+    assert results["generation"]["cpu_path_seconds_one_core"] > 0  # the same work on C MuJoCo, for scale

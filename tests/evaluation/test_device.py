@@ -1,7 +1,10 @@
 """Episodes wholly on one device (``qe.evaluation.device``), on MuJoCo Warp's CPU device (skipped where the
 ``[gpu]`` extra, ``mujoco_warp``, is absent): the batched policies against the CPU loop's, a wave's
 episodes against ``EpisodeStream``'s on the same worlds, ended episodes masked, the recorded observations,
-and waves that repeat."""
+waves that repeat, worlds that outgrow their room, the task's host memory; and, on a GPU alone, a wave on
+``cuda:0`` against the CPU device's and a short training run there."""
+
+from functools import partial
 
 import numpy as np
 import pytest
@@ -11,6 +14,7 @@ from qe.evaluation.device import DeviceEpisodes, DevicePolicies
 from qe.evaluation.policy import MLPPolicy
 from qe.evaluation.records import EpisodeError, Jobs
 from qe.evaluation.rollout import EpisodeStream
+from qe.evaluation.tasks import DeviceEnvTask
 from qe.evaluation.work import LocalWork
 
 
@@ -119,3 +123,47 @@ def test_a_wave_whose_worlds_outgrow_their_constraint_rows_is_an_error_naming_th
     assert "(nconmax=64, njmax=2 a world)" in str(err.value.cause)
     assert "env.task.make_env.njmax" in str(err.value)
     assert err.value.job in (0, 1) and err.value.seed == 10 + err.value.job
+
+
+#: GPU-only tests, skipped without CUDA; on a GPU: ``python -m pytest tests/evaluation/test_device.py -k gpu``
+needs_gpu = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU")
+
+
+@needs_gpu
+def test_gpu_a_wave_agrees_with_the_cpu_device_s():
+    settings = (["fitness", "bc"], {"max_episode_steps": 6})
+    cpu, gpu = make_warp_env(4, ANT, *settings), make_warp_env(4, ANT, *settings, "cuda:0")
+    try:
+        jobs = jobs_of(MLPPolicy(cpu.obs_dim, 8), 4, record=torch.tensor([True, False, True, False]))
+        on_cpu, on_gpu = run(DeviceEpisodes, cpu, jobs, 10), run(DeviceEpisodes, gpu, jobs, 10)
+    finally:
+        cpu.close()
+        gpu.close()
+    assert torch.equal(on_gpu.extras["episode_length"], on_cpu.extras["episode_length"])
+    assert torch.allclose(on_gpu.fitness, on_cpu.fitness, rtol=1e-4, atol=1e-5)
+    assert torch.allclose(on_gpu.bc, on_cpu.bc, rtol=1e-4, atol=1e-5)
+    assert torch.allclose(on_gpu.obs_sum, on_cpu.obs_sum, rtol=1e-4, atol=1e-4)
+
+
+@needs_gpu
+def test_gpu_a_training_run_on_cuda_0_trains(compose_cfg, tmp_path):
+    from qe.run.launch import train
+
+    small = ["population=8", "generations=2", "center_episodes=1", "env.task.max_steps=20", "workers=1"]
+    args = ["env=warp_ant", "env.task.make_env.device=cuda:0", *small, "logger=local", "progress=false"]
+    rows = train(compose_cfg(*args), str(tmp_path)).outputs.read_metrics()
+    assert len(rows) == 2 and all(np.isfinite(r["fitness_mean"]) for r in rows)
+
+
+def test_a_device_task_counts_only_its_host_memory():
+    pytest.importorskip("mujoco_warp")
+    from qe.envs.warp import make_warp_env as make
+
+    task = DeviceEnvTask(partial(make, env_id=ANT, info_keys=("fitness", "bc")), max_steps=5, batch_size=2)
+    try:
+        assert task.memory_bytes() == 2 * (2 * task.obs_dim * 8 + 64)  # θ and the worlds are on the device
+        assert task.memory_items[1] == "env.task.batch_size"
+    finally:
+        task.env.close()
+    with pytest.raises(ValueError, match="batch_size='auto' is not allowed; it must be an integer >= 1"):
+        DeviceEnvTask(partial(make, env_id=ANT, info_keys=("fitness", "bc")), batch_size="auto")

@@ -49,6 +49,17 @@ class DeviceEnvTask(EnvTask):
             raise checks.refuse("batch_size", batch_size, "an integer >= 1 (a wave's worlds on the device)")
         super().__init__(make_env, policy, max_steps, batch_size, obs_record_prob, extra_keys, obs_norm)
 
+    memory_items = ("the task's host copies of a wave's results", "env.task.batch_size")
+
+    def memory_bytes(self) -> int:
+        """What a wave keeps on the host (its results and observation sums); the policies' parameters and
+        the worlds live on the device.
+
+        Returns:
+            N × (2 × obs_dim × 8 + 64) bytes.
+        """
+        return self.batch_size * (2 * self.policy.obs_dim * 8 + 64)
+
     def evaluate(self, jobs: Jobs, work) -> Evaluation:
         """The episodes of the jobs ``work`` hands out, N at a time on the env's device, observations
         normalised with the statistics frozen for this generation (``DeviceEpisodes``).
