@@ -284,9 +284,9 @@ def generation(population: int, worlds: int, steps: int, device: str) -> dict:
     sync(dev)
     seconds = time.perf_counter() - start
     task.env.close()
-    return {"population": population, "worlds": worlds, "steps": steps, "seconds": round(seconds, 2),
+    return {"population": population, "worlds": worlds, "steps": steps, "seconds": round(seconds, 4),
             "peak_memory_bytes": peak_memory(dev),
-            "cpu_path_seconds_one_core": round(cpu_path_seconds(population, steps), 2)}  # fmt: skip
+            "cpu_path_seconds_one_core": round(cpu_path_seconds(population, steps), 4)}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> dict:
