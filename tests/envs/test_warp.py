@@ -140,16 +140,17 @@ def test_the_device_can_follow_torchruns_local_rank(monkeypatch):
     assert resolve("cuda:local_rank") == "cuda:3" and resolve("cpu") == "cpu"
 
 
-def test_a_seeded_training_run_on_the_cpu_device_repeats_exactly(compose_cfg, tmp_path):
+def test_a_seeded_training_run_on_the_cpu_device_repeats_exactly_whatever_the_split(compose_cfg, tmp_path):
     from qe.run.launch import train
 
     args = ["env=warp_ant", "population=8", "generations=2", "center_episodes=1", "env.task.max_steps=20",
-            "workers=1", "logger=local", "progress=false"]  # fmt: skip
+            "logger=local", "progress=false"]  # fmt: skip
 
-    def rows(where: str) -> list[dict]:
-        lines = train(compose_cfg(*args), str(tmp_path / where)).outputs.read_metrics()
+    def rows(where: str, *split: str) -> list[dict]:
+        lines = train(compose_cfg(*args, *split), str(tmp_path / where)).outputs.read_metrics()
         return [{k: v for k, v in row.items() if k not in TIMING_KEYS} for row in lines]
 
-    first = rows("one")
-    assert len(first) == 2 and first == rows("two")
+    first = rows("one", "workers=1")
+    # run again as two processes taking waves of 4 worlds in turn: each episode is the same in any wave
+    assert len(first) == 2 and rows("split", "workers=2", "env.task.batch_size=4") == first
     assert first[-1]["fitness_std"] > 0  # the offspring differ: the comparison has something to see
