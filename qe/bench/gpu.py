@@ -129,7 +129,6 @@ def policy_forms(policy: MLPPolicy, n: int, device: torch.device | str, rounds: 
     signs = torch.tensor([1.0, -1.0], device=device).repeat(n // 2)  # (+ε_j, −ε_j) pairs
     eps = table.get(offsets, d, device)  # (N/2, D)
     obs = torch.randn(n, policy.obs_dim, generator=torch.Generator().manual_seed(5)).to(device)
-    last = len(policy.layers) - 1
     scale = (sigma * signs).reshape(n // 2, 2, 1)
     state: dict = {}
 
@@ -140,16 +139,7 @@ def policy_forms(policy: MLPPolicy, n: int, device: torch.device | str, rounds: 
         return state["policies"](obs)
 
     def paired() -> torch.Tensor:
-        h = obs
-        for i, (w_off, n_in, n_out, b_off) in enumerate(policy.layers):
-            w_mu, b_mu = mu[w_off:b_off].view(n_in, n_out), mu[b_off : b_off + n_out]
-            e_w = eps[:, w_off:b_off].view(n // 2, n_in, n_out)
-            e_b = eps[:, b_off : b_off + n_out].unsqueeze(1)
-            noise = torch.baddbmm(e_b, h.view(n // 2, 2, n_in), e_w)  # (N/2, 2, out): both signs at once
-            h = torch.addmm(b_mu, h, w_mu) + (scale * noise).view(n, n_out)
-            if i < last:
-                h = torch.tanh(h)
-        return h
+        return paired_forward(policy, mu, eps, scale, obs)
 
     best = {"build": float("inf"), "materialised": float("inf"), "paired": float("inf")}
     for _ in range(rounds):
@@ -167,6 +157,34 @@ def policy_forms(policy: MLPPolicy, n: int, device: torch.device | str, rounds: 
         "paired_vs_materialised": round(best["paired"] / best["materialised"], 3),
         "max_abs_difference": difference,
     }
+
+
+def paired_forward(policy: MLPPolicy, mu: torch.Tensor, eps: torch.Tensor, scale: torch.Tensor,
+                   obs: torch.Tensor) -> torch.Tensor:  # fmt: skip
+    """The actions of N mirrored tanh policies θ = μ ± σ·ε_j without building them: x·W_μ for all N in one
+    product, plus each pair's noise product x·E_j for both signs at once, scaled by ±σ.
+
+    Args:
+        policy: the network's shape.
+        mu: μ (D,).
+        eps: the pairs' noise rows ε_j (N/2, D).
+        scale: σ·s_i, (N/2, 2, 1): the pair's + and − offspring.
+        obs: the observations (N, obs_dim), offspring 2j and 2j + 1 sharing ε_j.
+
+    Returns:
+        The actions (N, act_dim).
+    """
+    h, half = obs, eps.shape[0]
+    last = len(policy.layers) - 1
+    for i, (w_off, n_in, n_out, b_off) in enumerate(policy.layers):
+        w_mu, b_mu = mu[w_off:b_off].view(n_in, n_out), mu[b_off : b_off + n_out]
+        e_w = eps[:, w_off:b_off].view(half, n_in, n_out)
+        e_b = eps[:, b_off : b_off + n_out].unsqueeze(1)
+        noise = torch.baddbmm(e_b, h.view(half, 2, n_in), e_w)  # (N/2, 2, out): both signs at once
+        h = torch.addmm(b_mu, h, w_mu) + (scale * noise).view(2 * half, n_out)
+        if i < last:
+            h = torch.tanh(h)
+    return h
 
 
 def peak_memory(device: torch.device | str) -> int | None:

@@ -195,9 +195,35 @@ class DeviceEpisodes:
             if not bool(running.any()):  # one host sync a step: whether to go on
                 break
         self.check_room(idx)
-        fitness, bc = kept["fitness"], kept["bc"].reshape(n, -1)
-        invalid = broken_seen | ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(1)
         recorded = record & ~broken_seen  # as EpisodeStream: what a finite episode saw counts
+        return self.evaluation(idx, kept, length, broken_seen, recorded, obs_sum, obs_sumsq)
+
+    def evaluation(
+        self,
+        idx: Tensor,
+        kept: dict[str, Tensor],
+        length: Tensor,
+        broken: Tensor,
+        recorded: Tensor,
+        obs_sum: Tensor,
+        obs_sumsq: Tensor,
+    ) -> Evaluation:
+        """A wave's results, brought to the host as ``EpisodeStream`` returns them.
+
+        Args:
+            idx: the wave's jobs (n,).
+            kept: each per-episode key's value at the step its episode ended, on the device.
+            length: each episode's steps (n,).
+            broken: the episodes a non-finite observation ended (n,).
+            recorded: the episodes whose observation sums count (n,).
+            obs_sum: Σ obs of each episode (n, obs_dim), float64.
+            obs_sumsq: Σ obs² of each episode (n, obs_dim), float64.
+
+        Returns:
+            The evaluation, in ``idx``'s order.
+        """
+        fitness, bc = kept["fitness"], kept["bc"].reshape(idx.numel(), -1)
+        invalid = broken | ~torch.isfinite(fitness) | ~torch.isfinite(bc).all(1)
         lengths = length.cpu()
         return Evaluation(
             indices=idx.clone(),

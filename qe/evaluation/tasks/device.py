@@ -8,7 +8,6 @@ from torchrl.envs import EnvBase
 
 from qe import checks
 from qe.evaluation.device import DeviceEpisodes
-from qe.evaluation.records import Evaluation, Jobs
 
 from .env import EnvTask
 
@@ -49,6 +48,7 @@ class DeviceEnvTask(EnvTask):
             raise checks.refuse("batch_size", batch_size, "an integer >= 1 (a wave's worlds on the device)")
         super().__init__(make_env, policy, max_steps, batch_size, obs_record_prob, extra_keys, obs_norm)
 
+    episodes = DeviceEpisodes  # waves of N on the device (``EnvTask.evaluate`` runs it)
     memory_items = ("the task's host copies of a wave's results", "env.task.batch_size")
 
     def memory_bytes(self) -> int:
@@ -59,28 +59,3 @@ class DeviceEnvTask(EnvTask):
             N × (2 × obs_dim × 8 + 64) bytes.
         """
         return self.batch_size * (2 * self.policy.obs_dim * 8 + 64)
-
-    def evaluate(self, jobs: Jobs, work) -> Evaluation:
-        """The episodes of the jobs ``work`` hands out, N at a time on the env's device, observations
-        normalised with the statistics frozen for this generation (``DeviceEpisodes``).
-
-        Args:
-            jobs: The generation's jobs.
-            work (LocalWork | StoreWork): Hands out the job indices this process evaluates.
-
-        Returns:
-            The evaluation of the jobs taken.
-        """
-        mean, std = self.obs_norm.frozen()
-        return DeviceEpisodes(
-            self.env,
-            self.policy,
-            jobs,
-            work,
-            mean,
-            std,
-            self.obs_norm.clip,
-            self.max_steps,
-            self.extra_keys,
-            self.name,
-        ).run()

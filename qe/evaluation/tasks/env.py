@@ -223,9 +223,13 @@ class EnvTask(Task):
         """
         self.obs_norm.load_state_dict(state["obs_norm"])
 
+    #: what runs the episodes: ``EpisodeStream`` (K slots refilled as episodes end); ``DeviceEnvTask``'s
+    #: ``DeviceEpisodes`` takes the same arguments
+    episodes = EpisodeStream
+
     def evaluate(self, jobs: Jobs, work) -> Evaluation:
         """The episodes of the jobs ``work`` hands out, K at a time, observations normalised with the
-        statistics frozen for this generation (``EpisodeStream``).
+        statistics frozen for this generation (``episodes``).
 
         Args:
             jobs: The generation's jobs.
@@ -236,7 +240,7 @@ class EnvTask(Task):
         """
         obs_norm = self.obs_norm
         mean, std = obs_norm.frozen()
-        return EpisodeStream(
+        return self.episodes(
             self.env,
             self.policy,
             jobs,
